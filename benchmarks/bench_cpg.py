@@ -7,7 +7,10 @@ Errors are relative RMSE in % of each joint's range of motion: ``fit`` over the 
 ``test`` over the next 3 periods (not used for fitting). Synthetic demonstrations are compared
 with their noise-free truth; layer-1 trajectories (real or shipped mocap through the IK) with
 the trajectory itself. For layer-1 trajectories the script also prints, per joint, the test
-error in % of the joint's full NAO range, and a phase-aligned (shape) test error.
+error in % of the joint's full NAO range, a phase-aligned (shape) test error, and the floors
+of any stationary periodic model on that data (``nao_imitation_cpg.error_floor``: oracle fit on
+the test window, stationary fit on learning + test windows, cycle-to-cycle variation, noise)
+with what the fitters add above them.
 """
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ for pkg in ("nao_imitation_cpg", "nao_sim_bridge", "nao_imitation_ik"):
     sys.path.insert(0, str(ROOT / "src" / pkg))
 
 from nao_imitation_cpg.demonstration import prepare_demonstration, relative_rmse_pct  # noqa: E402
+from nao_imitation_cpg.error_floor import error_floors  # noqa: E402
 from nao_imitation_cpg.errors import DemonstrationRefused  # noqa: E402
 from nao_imitation_cpg.fit_file import save_fit  # noqa: E402
 from nao_imitation_cpg.fit_ls import fit_frequency_ls  # noqa: E402
@@ -201,6 +205,50 @@ def error_vs_compute(case, n_periods):
     return out
 
 
+# --- floors -----------------------------------------------------------------------------
+def print_floors(cases, hebbian_by_name, n_periods=3):
+    """Per layer-1 demonstration: LS / PSO / Hebbian fit and test error (max joint) beside the
+    floors of a stationary periodic model (see nao_imitation_cpg.error_floor), per joint and max."""
+    print(f"\nlayer-1 error decomposition, {n_periods:g} periods of demonstration, test = the next "
+          f"{TEST_PERIODS:g} periods (% of each joint's motion):"
+          "\n  oracle = LS fit (K=6) on the test window itself; stationary = LS fit (K=6) on learning +"
+          "\n  test windows, error on the test window; cycle var. = RMS of each phase-aligned period"
+          "\n  against the mean period (learning + test windows); noise = high-frequency residual"
+          "\n  (> 8 harmonics); excess = sqrt(test^2 - stationary^2), what the fitter adds above the floor")
+    table = []
+    for case in cases:
+        name, t, noisy, truth, names = case
+        if not name.startswith("layer 1"):
+            continue
+        period = prepare_demonstration(t[t < 10], noisy[t < 10], names).period_s
+        learn_s = n_periods * period
+        figures = {}
+        for fitter, kw in (("ls", {}), ("pso", {"seed": 0}), ("hebbian", {"params": hebbian_by_name[name]})):
+            res, _ = evaluate(fitter, t, noisy, truth, names, learn_s, period, **kw)
+            figures[fitter] = res
+        floors = error_floors(t, truth, names, learn_s, TEST_PERIODS * period, figures["ls"][1])
+        print(f"  {name}: period {period:.3f} s")
+        print("    joint          " + " ".join(f"{n[:9]:>9}" for n in names))
+        for label, row in (("LS test", floors.test_pct), ("oracle", floors.oracle_pct),
+                           ("stationary", floors.stationary_pct), ("cycle var.", floors.cycle_variation_pct),
+                           ("noise", floors.noise_pct), ("LS excess", floors.excess_pct)):
+            print(f"    {label:<14} " + " ".join(f"{v:9.2f}" for v in row))
+        table.append((name, figures, floors))
+    print("\n  summary (max over the 8 joints; fit / test error in %, compute s):")
+    print(f"  {'demonstration':<28} {'LS fit/test (s)':>20} {'PSO fit/test (s)':>20} {'Hebbian fit/test':>17} "
+          f"{'oracle':>7} {'station.':>8} {'cyc.var':>7} {'noise':>6}")
+    for name, figures, fl in table:
+        cells = []
+        for fitter in ("ls", "pso"):
+            fit_err, test_err, comp = figures[fitter]
+            cells.append(f"{fit_err.max():5.2f} / {test_err.max():5.2f} ({comp:4.2f})")
+        h = figures["hebbian"]
+        cells.append(f"{h[0].max():6.2f} / {h[1].max():6.2f}")
+        print(f"  {name[9:]:<28} {cells[0]:>20} {cells[1]:>20} {cells[2]:>17} {fl.oracle_pct.max():7.2f} "
+              f"{fl.stationary_pct.max():8.2f} {fl.cycle_variation_pct.max():7.2f} {fl.noise_pct.max():6.2f}")
+    print("  (Hebbian with the parameters tuned for each demonstration above)")
+
+
 # --- perturbation and limits (network core) ---------------------------------------------
 def perturbation_recovery(fit, kicks=(0.25, 0.5, 1.0, 2.0), rate_hz=100.0):
     """Periods until every joint is back within 1 % of its range of the learned rhythm."""
@@ -322,11 +370,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer lengths, no tuning sweep")
     ap.add_argument("--no-node", action="store_true")
+    ap.add_argument("--layer1-only", action="store_true",
+                    help="only the layer-1 trajectories (no synthetic cases, compute curve, perturbation, node)")
     args = ap.parse_args(argv)
-    cases = [one_joint_reference(),
-             synthetic("8 joints, 0.6 Hz, 3 harmonics", 0.6, seed=1),
-             synthetic("8 joints, 1.9 Hz, 4 harmonics", 1.9, seed=2, n_harmonics=4)]
+    cases = [] if args.layer1_only else [
+        one_joint_reference(),
+        synthetic("8 joints, 0.6 Hz, 3 harmonics", 0.6, seed=1),
+        synthetic("8 joints, 1.9 Hz, 4 harmonics", 1.9, seed=2, n_harmonics=4)]
     cases += layer1_demos()
+    hebbian_by_name = {}
     periods = (2.5, 3, 5, 10) if args.quick else (2.5, 3, 5, 10, 20, 40)
     all_rows, compute_rows = {}, {}
     for case in cases:
@@ -335,14 +387,16 @@ def main(argv=None):
         learn_s = min(20 * period, t[-1] - TEST_PERIODS * period - 0.1)
         # the baseline is tuned for every demonstration on its own test error (favours it)
         heb = HebbianParameters(epsilon=1.0, eta_per_s=0.5) if args.quick else tune_hebbian(case, learn_s, period)
+        hebbian_by_name[name] = heb
         all_rows[name] = error_vs_periods(case, periods, heb, pso_iter=400)
     print("\nerror vs compute seconds (3 periods; PSO at growing iteration budgets):")
-    for case in cases[:3]:
+    for case in [c for c in cases[:3] if not c[0].startswith("layer 1")]:
         compute_rows[case[0]] = error_vs_compute(case, 3)
         print(f"  {case[0]}: PSO " + ", ".join(f"{c:.2f} s -> {e:.3f} %" for c, e in compute_rows[case[0]]["pso"])
               + f"; LS {compute_rows[case[0]]['ls'][0][0]:.3f} s -> {compute_rows[case[0]]['ls'][0][1]:.3f} %")
-    plot_curves(all_rows, compute_rows)
-    print(f"\nplots: {FIG_DIR / 'cpg_error_vs_demo_seconds.png'}, {FIG_DIR / 'cpg_error_vs_compute.png'}")
+    if not args.layer1_only:   # the plots hold every case; a partial run leaves them as they are
+        plot_curves(all_rows, compute_rows)
+        print(f"\nplots: {FIG_DIR / 'cpg_error_vs_demo_seconds.png'}, {FIG_DIR / 'cpg_error_vs_compute.png'}")
     print("\ngoal (3 periods, all 8 joints, test error < 1 %; LS < 2 s, PSO < 10 s):")
     for name, rows in all_rows.items():
         for fitter in ("ls", "pso", "hebbian"):
@@ -369,6 +423,9 @@ def main(argv=None):
         print("    aligned % mot. " + " ".join(f"{v:9.2f}" for v in extra["test_aligned"]))
         print(f"    max: plain {extra['test_joint'].max():.2f} %, aligned {extra['test_aligned'].max():.2f} % of motion; "
               f"plain {extra['test_nao_pct'].max():.2f} % of NAO range")
+    print_floors(cases, hebbian_by_name)
+    if args.layer1_only:
+        return
     name, t, noisy, truth, names = cases[1]
     demo = prepare_demonstration(t[t < 5 / 0.6], noisy[t < 5 / 0.6], names)
     fit = fit_frequency_ls(demo)

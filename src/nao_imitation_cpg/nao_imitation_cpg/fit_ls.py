@@ -70,8 +70,28 @@ def _choose_harmonics(t_s, q_scaled, frequency_hz, max_harmonics):
     return best_k
 
 
+def _choose_harmonics_holdout(t_s, q_scaled, max_harmonics, bracket, holdout_periods, period_s):
+    """K in 1..max_harmonics whose fit on the window minus its last ``holdout_periods`` periods
+    best predicts those periods (worst joint's RMSE): the same extrapolation the fit will be used
+    for. Falls back to BIC's choice when the window holds fewer than 1 + holdout periods."""
+    cut = t_s[-1] - holdout_periods * period_s
+    early, late = t_s < cut, t_s >= cut
+    if (cut - t_s[0]) < period_s or late.sum() < 8:
+        return None
+    best_k, best_err = 1, np.inf
+    for k in range(1, max_harmonics + 1):
+        f = _search_frequency(t_s[early], q_scaled[early], k, bracket, None)
+        w, _ = solve_weights(t_s[early], q_scaled[early], f, k)
+        pred = harmonic_basis(2 * np.pi * f * t_s[late], k) @ w.T
+        err = float(np.max(np.sqrt(np.mean((pred - q_scaled[late]) ** 2, axis=0))))
+        if err < best_err:
+            best_k, best_err = k, err
+    return best_k
+
+
 def fit_frequency_ls(demo: Demonstration, max_harmonics: int = 6, bracket_hz=None,
-                     select_harmonics: bool = True, progress=None) -> CpgFit:
+                     select_harmonics: bool = True, progress=None, harmonic_rule: str = "bic",
+                     holdout_periods: float = 1.0) -> CpgFit:
     """Fit the network to ``demo`` (all joints, one shared frequency); figures in ``fit.figures``."""
     start = time.perf_counter()
     t_s, scale = demo.t_s, demo.range_rad
@@ -80,7 +100,13 @@ def fit_frequency_ls(demo: Demonstration, max_harmonics: int = 6, bracket_hz=Non
     nyquist_k = int(0.45 / (demo.dt_s * bracket[1]))
     max_harmonics = max(1, min(max_harmonics, nyquist_k))
     f = _search_frequency(t_s, q_scaled, max_harmonics, bracket, progress)
-    k = _choose_harmonics(t_s, q_scaled, f, max_harmonics) if select_harmonics else max_harmonics
+    if harmonic_rule not in ("bic", "holdout"):
+        raise ValueError(f"harmonic_rule {harmonic_rule!r}: expected 'bic' or 'holdout'")
+    k = None
+    if select_harmonics and harmonic_rule == "holdout":
+        k = _choose_harmonics_holdout(t_s, q_scaled, max_harmonics, bracket, holdout_periods, 1.0 / f)
+    if k is None:
+        k = _choose_harmonics(t_s, q_scaled, f, max_harmonics) if select_harmonics else max_harmonics
     if k != max_harmonics:
         f = _search_frequency(t_s, q_scaled, k, (f * 0.98, f * 1.02), None)
     w_scaled, _ = solve_weights(t_s, q_scaled, f, k)

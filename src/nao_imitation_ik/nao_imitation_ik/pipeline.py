@@ -8,6 +8,9 @@ recording, trading elbow-target error against joint motion between frames
 (:func:`nao_imitation_ik.ik_continuity.smooth_sequence`), so the trajectory has no branch flips; pure ANFIS
 (``refine_iterations=0``) stays frame by frame. Frames without a target (markers missing after
 gap filling) stay NaN and are counted, never invented; the path runs on across such a gap.
+With ``cycle_consistent`` (default, needs ``continuity``) a rhythmic recording gets a second
+pass that pulls the unobservable ElbowYaw (nearly straight elbow) toward its value at the same
+phase of the other cycles (:func:`nao_imitation_ik.ik_cyclic.cycle_consistent_sequence`).
 """
 from __future__ import annotations
 
@@ -17,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from nao_imitation_ik.ik_continuity import smooth_sequence
+from nao_imitation_ik.ik_cyclic import cycle_consistent_sequence
 from nao_imitation_ik.ik_solver import DEFAULT_REFINE_ITERATIONS, IkSolver
 from nao_imitation_ik.mocap import targets_from_file
 from nao_imitation_ik.mocap.preprocess import DEFAULT_CUTOFF_HZ, DEFAULT_MAX_GAP_S
@@ -46,9 +50,10 @@ class JointTrajectories:
 
 
 def solve_arm_targets(solvers: dict, targets, refine_iterations: int, use_elbow: bool = True,
-                      continuity: bool = True):
+                      continuity: bool = True, cycle_consistent: bool = True):
     """(q (T, 8), valid (T, 8), wrist_error_m (T, 2)) for :class:`ArmTargets` ``targets``;
-    ``continuity=False`` solves every frame on its own (the behaviour before temporal continuity)."""
+    ``continuity=False`` solves every frame on its own (the behaviour before temporal continuity);
+    ``cycle_consistent`` adds the cycle-consistent ElbowYaw pass (see the module docstring)."""
     n = len(targets.times_s)
     q = np.full((n, 8), np.nan)
     error = np.full((n, 2), np.nan)
@@ -60,6 +65,8 @@ def solve_arm_targets(solvers: dict, targets, refine_iterations: int, use_elbow:
         wrist = targets.wrist_in_torso[side][rows]
         result = (smooth_sequence(solvers[side], wrist, elbow, refine_iterations) if continuity
                   else solvers[side].solve_batch(wrist, elbow, refine_iterations))
+        if continuity and cycle_consistent and refine_iterations > 0 and elbow is not None:
+            result, _ = cycle_consistent_sequence(solvers[side], wrist, elbow, result)
         q[rows, 4 * i:4 * i + 4] = result.q
         error[rows, i] = result.wrist_error_m
     return q, np.isfinite(q), error
@@ -68,19 +75,21 @@ def solve_arm_targets(solvers: dict, targets, refine_iterations: int, use_elbow:
 def mocap_to_joint_targets(path: str | Path, marker_set, refine_iterations: int = DEFAULT_REFINE_ITERATIONS,
                            use_elbow: bool = True, max_gap_s: float = DEFAULT_MAX_GAP_S,
                            cutoff_hz: float = DEFAULT_CUTOFF_HZ, rate_hz: float | None = None,
-                           solvers: dict | None = None, continuity: bool = True) -> JointTrajectories:
+                           solvers: dict | None = None, continuity: bool = True,
+                           cycle_consistent: bool = True) -> JointTrajectories:
     """Joint trajectories of both arms from a ``.tsv`` / ``.c3d`` / ``.mcap`` recording.
 
     ``marker_set``: a YAML path, a preset name or a ``MarkerSet``. ``solvers``: an
-    :class:`IkSolver` per side (the shipped models when None). ``continuity``: see the module
-    docstring. Mocap errors (bad file, unknown
+    :class:`IkSolver` per side (the shipped models when None). ``continuity``,
+    ``cycle_consistent``: see the module docstring. Mocap errors (bad file, unknown
     marker) propagate as :class:`nao_imitation_ik.mocap.MocapError`.
     """
     solvers = solvers or {side: IkSolver(side) for side in SIDES}
     arms = {side: solvers[side].arm for side in SIDES}
     targets, report, _ = targets_from_file(path, marker_set, max_gap_s=max_gap_s, cutoff_hz=cutoff_hz,
                                            rate_hz=rate_hz, arms=arms)
-    q, valid, error = solve_arm_targets(solvers, targets, refine_iterations, use_elbow, continuity)
+    q, valid, error = solve_arm_targets(solvers, targets, refine_iterations, use_elbow, continuity,
+                                        cycle_consistent)
     names = [name for side in SIDES for name in solvers[side].joint_names]
     counts = {"filled": int(report.filled_samples), "reported": int(report.gaps.reported_samples),
               "reported_gaps": int(report.reported_gaps), **targets.counts}
