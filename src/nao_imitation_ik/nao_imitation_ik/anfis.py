@@ -49,6 +49,8 @@ trains, saves and loads. Tests check the two agree.
 """
 from __future__ import annotations
 
+import bisect
+import functools
 import itertools
 import json
 import time
@@ -64,6 +66,7 @@ from threadpoolctl import threadpool_limits
 __all__ = [
     "FORMAT_VERSION", "AnfisError", "AnfisModelFileError", "AnfisInputError",
     "AnfisParams", "Anfis", "TrainingReport", "NormalEquations", "uniform_centres", "firing", "evaluate",
+    "evaluate_one",
     "accumulate_normal_equations", "solve_consequents", "centre_gradient",
 ]
 
@@ -179,6 +182,48 @@ def evaluate(x: np.ndarray, params: AnfisParams) -> np.ndarray:
     """(N, M) ANFIS outputs for inputs ``x`` (N, D) (layers 1-5)."""
     rules, weights, _ = firing(x, params.centres)
     return np.einsum("nc,ncm->nm", weights, _rule_outputs(x, rules, params))
+
+
+@functools.lru_cache(maxsize=4)
+def _corner_table(n_inputs: int, n_mf: int):
+    """Per corner of a cell: its 0/1 bits (tuple per input) and its flat rule offset."""
+    bits = tuple(itertools.product((0, 1), repeat=n_inputs))
+    strides = [n_mf ** (n_inputs - 1 - d) for d in range(n_inputs)]
+    return tuple((b, sum(bd * sd for bd, sd in zip(b, strides))) for b in bits), tuple(strides)
+
+
+def evaluate_one(x, params: AnfisParams) -> np.ndarray:
+    """(M,) ANFIS outputs for one input ``x`` (D,): :func:`evaluate` on the 2^D rules of x's cell.
+
+    The same layers 1-5 (cell by bisection on the centres, memberships clipped to the range,
+    product t-norm, normalisation, first-order consequents); memberships and firing strengths
+    on Python floats, the consequents of the 8 rules in three array operations. Why: for one
+    sample the vectorised :func:`evaluate` spends ~60 us in numpy call overhead on (1, 8)
+    arrays; this costs ~15 us (the node solves one target per message).
+    """
+    n_inputs, n_mf = params.centres.shape
+    corners, strides = _corner_table(n_inputs, n_mf)
+    xs = [float(v) for v in x]
+    cell, t = 0, []
+    for d, row in enumerate(params.centres.tolist()):
+        k = min(max(bisect.bisect_right(row, xs[d]) - 1, 0), n_mf - 2)
+        t.append(min(max((xs[d] - row[k]) / (row[k + 1] - row[k]), 0.0), 1.0))
+        cell += k * strides[d]
+    rules = np.array([cell + offset for _, offset in corners])
+    w = [_product(td if bd else 1.0 - td for bd, td in zip(bits, t)) for bits, _ in corners]
+    total = sum(w)
+    # y = sum_c wbar_c [x - a_c, 1] . theta_c: the weighted regressors of the C rules, one product
+    weighted = [v for wc, anchor in zip(w, params.anchors.take(rules, axis=0).tolist())
+                for v in [wc / total * (xd - ad) for xd, ad in zip(xs, anchor)] + [wc / total]]
+    consequents = params.consequents.take(rules, axis=0)                 # (C, D + 1, M)
+    return np.array(weighted) @ consequents.reshape(len(rules) * (n_inputs + 1), -1)
+
+
+def _product(values) -> float:
+    out = 1.0
+    for v in values:
+        out *= v
+    return out
 
 
 @dataclass
@@ -369,6 +414,8 @@ class Anfis:
     def predict(self, x) -> np.ndarray:
         """(N, M) outputs for inputs (N, D) (or (M,) for one input (D,))."""
         x = np.asarray(x, dtype=float)
+        if x.shape == (self.params.n_inputs,):
+            return evaluate_one(x, self.params)
         single = x.ndim == 1
         x2 = np.atleast_2d(x)
         if x2.ndim != 2 or x2.shape[1] != self.params.n_inputs:

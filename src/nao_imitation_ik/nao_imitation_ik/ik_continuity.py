@@ -17,8 +17,8 @@ previous frame's solution ``q_prev``:
    elbow** (``|ElbowRoll| < STRAIGHT_ELBOW_RAD``) or without an elbow target, ElbowYaw is held at
    its previous value (it does not move the wrist there): no grid, no elbow task. Where no grid
    member lies within the limits, the feasible ElbowYaw nearest the previous one
-   (:func:`arm_redundancy.canonical_solution` with that preference); outside the workspace, DLS
-   from ``q_prev``.
+   (:meth:`arm_scalar.ScalarArm.nearest_feasible_yaw`: :func:`arm_redundancy.canonical_solution`
+   with that preference, for one target); outside the workspace, DLS from ``q_prev``.
 2. *independent candidate* (the frame solved on its own), considered only when the warm one
    struggles: its wrist error above the solver's ``fallback_tolerance_m`` or its elbow farther
    than ``RECHECK_ELBOW_M`` from the target. Of the two, the one with the lower
@@ -36,10 +36,12 @@ All outputs lie within the joint limits.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from nao_imitation_ik.arm_redundancy import canonical_solution, solve_with_elbow_yaw
-from nao_imitation_ik.ik_solver import FALLBACK_ITERATIONS, IkResult, dls_refine
+from nao_imitation_ik.arm_redundancy import solve_with_elbow_yaw
+from nao_imitation_ik.ik_solver import FALLBACK_ITERATIONS, IkResult, dls_refine_one
 
 __all__ = ["continuous_solve", "solve_sequence", "CONTINUITY_WEIGHT_M2_PER_RAD2", "STRAIGHT_ELBOW_RAD",
            "YAW_WINDOW_RAD", "RECHECK_ELBOW_M", "WRIST_WEIGHT", "smooth_sequence", "SMOOTHING_WEIGHT_M2_PER_RAD2"]
@@ -50,54 +52,74 @@ YAW_WINDOW_RAD = np.radians(6.0)
 YAW_GRID = 13
 RECHECK_ELBOW_M = 0.05
 WRIST_WEIGHT = 100.0
+_YAW_OFFSETS = np.linspace(-YAW_WINDOW_RAD, YAW_WINDOW_RAD, YAW_GRID)
+
+# The causal rule runs once per message in the node, on one target: it uses the scalar kernels
+# (arm_scalar.ScalarArm, ik_solver.dls_refine_one) and numpy only over its ElbowYaw grids, so
+# its cost is bounded (at most 13 + 1 + 3 x 31 closed-form members and 2 x 20 + 4 damped steps).
 
 
-def _cost(solver, q, wrist, elbow, q_prev, weight):
-    """J(q) for rows q (K, 4) against one frame's targets (see module docstring)."""
-    geom = solver.geometry
-    cost = WRIST_WEIGHT * np.sum((geom.wrist(q) - wrist) ** 2, axis=1) + weight * np.sum((q - q_prev) ** 2, axis=1)
-    if elbow is not None:
-        cost = cost + np.sum((geom.elbow(q) - elbow) ** 2, axis=1)
-    return cost
+def _sq(a, b) -> float:
+    return (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2
+
+
+def _cost(arm, q, wrist, elbow, q_prev, weight) -> float:
+    """J(q) for one configuration q (4 floats) against one frame's targets (module docstring)."""
+    cost = WRIST_WEIGHT * _sq(arm.wrist(q), wrist) + weight * _sq4(q, q_prev)
+    return cost + _sq(arm.elbow(q), elbow) if elbow is not None else cost
+
+
+def _sq4(a, b) -> float:
+    return (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2 + (a[3] - b[3]) ** 2
 
 
 def _warm_candidate(solver, wrist, elbow, q_prev, iterations, weight):
     """(q (4,), wrist error [m]) started from the previous solution (step 1 of the docstring)."""
-    geom = solver.geometry
-    if elbow is not None and abs(q_prev[3]) >= STRAIGHT_ELBOW_RAD:
-        start = _best_yaw_member(geom, solver, wrist, elbow, q_prev, weight)
+    arm = solver.scalar
+    wrist, q_prev = tuple(map(float, wrist)), arm.clip(q_prev)
+    if not arm.reachable_by_family(wrist):       # beyond the family for every ElbowYaw: no member
+        start = None
+    elif elbow is not None and abs(q_prev[3]) >= STRAIGHT_ELBOW_RAD:
+        start = _best_yaw_member(arm, wrist, tuple(map(float, elbow)), q_prev, weight)
     else:
-        q, ok = solve_with_elbow_yaw(geom, wrist[None], q_prev[2])
-        start = q[0] if ok[0] else None
+        q, ok = arm.member(wrist, q_prev[2])
+        start = q if ok else None
     if start is None:
-        near, found = canonical_solution(geom, wrist[None], preferred_elbow_yaw_rad=float(q_prev[2]),
-                                         n_grid=31, n_refine=2)
-        start = near[0] if found[0] else q_prev
-        iterations = iterations if found[0] else max(iterations, FALLBACK_ITERATIONS)
+        near, found = arm.nearest_feasible_yaw(wrist, q_prev[2], n_grid=31, n_refine=2)
+        start = near if found else q_prev
+        iterations = iterations if found else max(iterations, FALLBACK_ITERATIONS)
     # the start is exact where the closed form exists: these steps then stop at once
-    q, err = dls_refine(geom, start[None], wrist[None], iterations, None, return_error=True)   # clips to limits
-    return q[0], float(err[0])
+    q, err = dls_refine_one(arm, start, wrist, iterations)   # clips to limits
+    return np.array(q), err
 
 
-def _best_yaw_member(geom, solver, wrist, elbow, q_prev, weight):
+def _best_yaw_member(arm, wrist, elbow, q_prev, weight):
     """The family member minimising J over ElbowYaw in q_prev's window (grid, then the vertex of
-    the parabola through the best grid point and its neighbours), or None if none is feasible."""
-    yaws = q_prev[2] + np.linspace(-YAW_WINDOW_RAD, YAW_WINDOW_RAD, YAW_GRID)
-    q, ok = solve_with_elbow_yaw(geom, np.repeat(wrist[None], len(yaws), 0), yaws)
-    if not ok.any():
+    the parabola through the best grid point and its neighbours), or None if none is feasible.
+
+    One member at a time in scalar math (13 of them: cheaper than numpy calls on 13-element
+    arrays); the members reach the wrist exactly, so J's wrist term (< 1e-26) is left out."""
+    step = float(_YAW_OFFSETS[1] - _YAW_OFFSETS[0])
+    yaws = [q_prev[2] + float(v) for v in _YAW_OFFSETS]
+    members = [arm.member(wrist, yaw) for yaw in yaws]
+    cost = [_member_cost(arm, q, elbow, q_prev, weight) if ok else math.inf for q, ok in members]
+    j = min(range(len(cost)), key=cost.__getitem__)         # the first minimum, as argmin
+    if cost[j] == math.inf:
         return None
-    cost = np.where(ok, _cost(solver, q, wrist, elbow, q_prev, weight), np.inf)
-    j = int(np.argmin(cost))
-    best = q[j]
-    if 0 < j < len(yaws) - 1 and np.all(np.isfinite(cost[j - 1:j + 2])):
+    best = members[j][0]
+    if 0 < j < len(yaws) - 1 and cost[j - 1] < math.inf and cost[j + 1] < math.inf:
         c0, c1, c2 = cost[j - 1:j + 2]
         curvature = c0 - 2.0 * c1 + c2
         if curvature > 0:
-            yaw = yaws[j] + 0.5 * (c0 - c2) / curvature * (yaws[1] - yaws[0])
-            q_v, ok_v = solve_with_elbow_yaw(geom, wrist[None], yaw)
-            if ok_v[0] and _cost(solver, q_v, wrist, elbow, q_prev, weight)[0] < c1:
-                best = q_v[0]
+            q_v, ok_v = arm.member(wrist, yaws[j] + 0.5 * (c0 - c2) / curvature * step)
+            if ok_v and _member_cost(arm, q_v, elbow, q_prev, weight) < c1:
+                best = q_v
     return best
+
+
+def _member_cost(arm, q, elbow, q_prev, weight) -> float:
+    """J(q) of an exact family member (its wrist term is 0 to rounding)."""
+    return _sq(arm.elbow(q), elbow) + weight * _sq4(q, q_prev)
 
 
 def continuous_solve(solver, wrist_in_torso, elbow_target, q_prev, refine_iterations: int,
@@ -105,23 +127,24 @@ def continuous_solve(solver, wrist_in_torso, elbow_target, q_prev, refine_iterat
     """(q (4,), wrist error [m], fell_back) for one frame given the previous solution ``q_prev`` (4,).
 
     ``solver`` an :class:`~nao_imitation_ik.ik_solver.IkSolver`; ``independent_q`` (4,) the frame
-    solved on its own if already known (else it is solved only when needed). ``fell_back`` is
-    True when the independent candidate won.
+    solved on its own if already known (else it is solved only when needed, by
+    :meth:`~nao_imitation_ik.ik_solver.IkSolver.solve_one`). ``fell_back`` is True when the
+    independent candidate won.
     """
-    wrist = np.asarray(wrist_in_torso, float)
-    elbow = None if elbow_target is None else np.asarray(elbow_target, float)
-    q_prev = np.clip(np.asarray(q_prev, float), solver.arm.lower_rad, solver.arm.upper_rad)
+    arm = solver.scalar
+    wrist = tuple(map(float, wrist_in_torso))
+    elbow = None if elbow_target is None else tuple(map(float, elbow_target))
+    q_prev = arm.clip(q_prev)
     q, err = _warm_candidate(solver, wrist, elbow, q_prev, int(refine_iterations), weight)
-    elbow_far = elbow is not None and np.linalg.norm(solver.geometry.elbow(q[None])[0] - elbow) > RECHECK_ELBOW_M
+    elbow_far = elbow is not None and math.sqrt(_sq(arm.elbow(q), elbow)) > RECHECK_ELBOW_M
     if err <= solver.fallback_tolerance_m and not elbow_far:
         return q, err, False
     if independent_q is None:
-        independent_q = solver.solve_batch(wrist[None], None if elbow is None else elbow[None],
-                                           refine_iterations).q[0]
-    both = np.stack([q, independent_q])
-    costs = _cost(solver, both, wrist, elbow, q_prev, weight)
-    best = int(np.argmin(costs))
-    return both[best], float(np.linalg.norm(solver.geometry.wrist(both[best:best + 1])[0] - wrist)), best == 1
+        independent_q = solver.solve_one(wrist, elbow, refine_iterations)[0]
+    independent_q = np.asarray(independent_q, float)
+    if _cost(arm, independent_q, wrist, elbow, q_prev, weight) < _cost(arm, q, wrist, elbow, q_prev, weight):
+        return independent_q, math.sqrt(_sq(arm.wrist(independent_q), wrist)), True
+    return q, math.sqrt(_sq(arm.wrist(q), wrist)), False
 
 
 def solve_sequence(solver, wrist_in_torso, elbow_target=None, refine_iterations: int | None = None,

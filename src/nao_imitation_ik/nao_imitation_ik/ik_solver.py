@@ -33,6 +33,7 @@ The output always lies within the joint limits.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,9 +41,10 @@ import numpy as np
 
 from nao_imitation_ik.anfis import Anfis
 from nao_imitation_ik.arm_redundancy import ArmGeometry, canonical_solution, solve_with_elbow_yaw
+from nao_imitation_ik.arm_scalar import ScalarArm
 from nao_imitation_ik.kinematics import ArmKinematics
 
-__all__ = ["IkSolver", "IkResult", "IkInputError", "dls_refine", "wrist_sensitivity",
+__all__ = ["IkSolver", "IkResult", "IkInputError", "dls_refine", "dls_refine_one", "wrist_sensitivity",
            "DEFAULT_REFINE_ITERATIONS"]
 
 DEFAULT_REFINE_ITERATIONS = 4
@@ -165,6 +167,111 @@ def _elbow_step(arm, q, elbow_target, jac, pinv, free, gain, damping):
     return np.einsum("nij,nj->ni", null, dq_e)
 
 
+# --- one target at a time (the node's path): the same steps in scalar math ---------------------
+def dls_refine_one(arm: ScalarArm, q0, wrist_target, iterations: int, elbow_target=None,
+                   damping: float = 1e-4, elbow_gain: float = 0.5, elbow_damping: float = 1e-2,
+                   accept_below_m: float = 1e-6, max_growth: float = 1.0, converged_m: float = 1e-9):
+    """:func:`dls_refine` for one target: (q (4 floats), wrist error [m]).
+
+    The same projected, Levenberg-Marquardt-damped steps, on Python floats with the closed-form
+    Jacobian of :class:`~nao_imitation_ik.arm_scalar.ScalarArm` (instead of central differences)
+    and a 3x3 Cholesky solve. Why scalar code: on one row numpy's per-call overhead made a step
+    cost 0.25 ms; this one costs about 15 us. ``wrist_target`` / ``elbow_target``: 3 floats [m].
+    """
+    q = arm.clip(q0)
+    p, jac = arm.wrist_and_jacobian(q)
+    lam = damping
+    best_q, best_e = q, _distance(wrist_target, p)
+    for _ in range(iterations):
+        if elbow_target is None and best_e < converged_m:
+            break
+        err = (wrist_target[0] - p[0], wrist_target[1] - p[1], wrist_target[2] - p[2])
+        dq = _projected_step_one(arm, q, err, jac, lam, elbow_target, elbow_gain, elbow_damping)
+        q_new = arm.clip((q[0] + dq[0], q[1] + dq[1], q[2] + dq[2], q[3] + dq[3]))
+        p_new, jac_new = arm.wrist_and_jacobian(q_new)
+        e_new = _distance(wrist_target, p_new)
+        if e_new <= max_growth * math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2) or e_new < accept_below_m:
+            q, p, jac, lam = q_new, p_new, jac_new, max(lam / 3.0, damping)
+        else:
+            lam *= 10.0
+        if e_new < best_e:
+            best_q, best_e = q_new, e_new
+    return best_q, best_e
+
+
+def _distance(a, b) -> float:
+    return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)
+
+
+def _projected_step_one(arm, q, err, jac, lam, elbow_target, elbow_gain, elbow_damping):
+    """:func:`_projected_step` for one target (``jac``: 4 columns of 3 floats)."""
+    free = [True] * 4
+    elbow = None if elbow_target is None else arm.elbow_and_jacobian(q)
+    lower, upper = arm.lower_rad, arm.upper_rad
+    for _pass in range(2):
+        factor = _gram_cholesky(jac, free, lam * lam)
+        dq = _transpose_times(jac, free, _cholesky_solve(factor, err))
+        if elbow is not None:
+            step = _elbow_step_one(elbow, elbow_target, jac, free, factor, elbow_gain, elbow_damping)
+            dq = [a + b for a, b in zip(dq, step)]
+        blocked = [j for j in range(4) if free[j] and not lower[j] <= q[j] + dq[j] <= upper[j]]
+        if not blocked:
+            break
+        for j in blocked:
+            free[j] = False
+    return dq
+
+
+def _elbow_step_one(elbow, elbow_target, jac, free, factor, gain, damping):
+    """:func:`_elbow_step` for one target: ``(I - J_f^+ J_f) dq_e``, ``dq_e = -gain J_e^+ (p_e - p*_e)``;
+    ``factor`` the Cholesky factor of the wrist task's ``J_f J_f^T + lambda^2 I``."""
+    p_e, jac_e = elbow
+    elbow_err = (p_e[0] - elbow_target[0], p_e[1] - elbow_target[1], p_e[2] - elbow_target[2])
+    y = _cholesky_solve(_gram_cholesky(jac_e, free, damping * damping), elbow_err)
+    dq_e = [-gain * v for v in _transpose_times(jac_e, free, y)]
+    moved = [sum(c[i] * d for c, d, f in zip(jac, dq_e, free) if f) for i in range(3)]   # J_f dq_e
+    back = _transpose_times(jac, free, _cholesky_solve(factor, moved))                  # J_f^+ J_f dq_e
+    return [d - b for d, b in zip(dq_e, back)]
+
+
+def _transpose_times(columns, free, y) -> list:
+    """J_f^T y (4 floats): the free columns' dot products with y, 0 for frozen joints."""
+    return [c[0] * y[0] + c[1] * y[1] + c[2] * y[2] if f else 0.0 for c, f in zip(columns, free)]
+
+
+def _gram_cholesky(columns, free, damping2: float) -> tuple:
+    """Cholesky factor L (lower, 6 floats) of A = J_f J_f^T + damping2 I (symmetric positive
+    definite for damping2 > 0: stable without pivoting); J_f = the ``free`` columns of J."""
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    for (x, y, z), f in zip(columns, free):
+        if f:
+            a00, a01, a02, a11, a12, a22 = a00 + x * x, a01 + x * y, a02 + x * z, a11 + y * y, a12 + y * z, a22 + z * z
+    l00 = math.sqrt(a00 + damping2)
+    l10, l20 = a01 / l00, a02 / l00
+    l11 = math.sqrt(a11 + damping2 - l10 * l10)
+    l21 = (a12 - l20 * l10) / l11
+    return l00, l10, l20, l11, l21, math.sqrt(a22 + damping2 - l20 * l20 - l21 * l21)
+
+
+def _cholesky_solve(factor, b) -> tuple:
+    """x with L L^T x = b: forward, then back substitution."""
+    l00, l10, l20, l11, l21, l22 = factor
+    y0 = b[0] / l00
+    y1 = (b[1] - l10 * y0) / l11
+    y2 = (b[2] - l20 * y0 - l21 * y1) / l22
+    x2 = y2 / l22
+    x1 = (y1 - l21 * x2) / l11
+    return (y0 - l10 * x1 - l20 * x2) / l00, x1, x2
+
+
+def _as_target(name: str, value) -> tuple:
+    """One target (3 floats) [m], or IkInputError naming the argument."""
+    array = np.asarray(value, dtype=float)
+    if array.shape != (3,) or not np.all(np.isfinite(array)):
+        raise IkInputError(name, value)
+    return tuple(array.tolist())
+
+
 def _as_targets(name: str, value) -> tuple[np.ndarray, bool]:
     array = np.asarray(value, dtype=float)
     single = array.shape == (3,)
@@ -185,6 +292,7 @@ class IkSolver:
             model = Anfis.load(model or MODELS_DIR / f"anfis_{side}.npz")
         self.model = model
         self.geometry = ArmGeometry(self.arm)
+        self.scalar = ScalarArm(self.geometry)
         self.fallback_tolerance_m = fallback_tolerance_m
         self.joint_names = self.arm.joint_names
 
@@ -249,10 +357,55 @@ class IkSolver:
         new = np.linalg.norm(self.geometry.wrist(q_new) - wrist, axis=1)
         return np.where((new <= old)[:, None], q_new, q_refined)
 
+    def solve_one(self, wrist_in_torso, elbow_target=None,
+                  refine_iterations: int = DEFAULT_REFINE_ITERATIONS) -> tuple[np.ndarray, float, bool]:
+        """One target's :meth:`solve_batch` (the node's path): (q (4,) [rad], wrist error [m], fell_back).
+
+        The same steps (ANFIS, onto the family, the elbow-guided start, damped steps, the
+        fallback) on :class:`~nao_imitation_ik.arm_scalar.ScalarArm` and
+        :func:`dls_refine_one`: about 0.1-0.3 ms instead of 2-10 ms.
+        """
+        wrist = _as_target("wrist_in_torso", wrist_in_torso)
+        elbow = None if elbow_target is None else _as_target("elbow_target", elbow_target)
+        if int(refine_iterations) < 0:
+            raise ValueError(f"refine_iterations must be >= 0, got {refine_iterations}")
+        arm, iterations = self.scalar, int(refine_iterations)
+        q = arm.clip(self.model.predict(np.asarray(wrist)).tolist())
+        if iterations == 0:
+            return np.array(q), _distance(arm.wrist(q), wrist), False
+        q = self._on_family_one(wrist, q)
+        if elbow is not None:
+            q = self._elbow_guided_start_one(wrist, elbow, q)
+        q, error = dls_refine_one(arm, q, wrist, iterations, elbow)
+        fell_back = error > self.fallback_tolerance_m
+        if fell_back:
+            q_new, error_new = dls_refine_one(arm, q, wrist, max(iterations, FALLBACK_ITERATIONS), elbow)
+            if error_new <= error:
+                q, error = q_new, error_new
+        return np.array(q), error, fell_back
+
+    def _on_family_one(self, wrist, q_anfis):
+        """:meth:`_on_family` for one target (4 floats)."""
+        q, ok = self.scalar.member(wrist, q_anfis[2])
+        if not ok:
+            q, ok = self.scalar.nearest_feasible_yaw(wrist, 0.0, n_grid=31, n_refine=2)
+        return q if ok else q_anfis
+
+    def _elbow_guided_start_one(self, wrist, elbow, q_start, n_yaw: int = 33):
+        """:meth:`_elbow_guided_start` for one target: the grid's members in one array call."""
+        arm = self.scalar
+        q, ok = arm.members(wrist, np.linspace(arm.lower_rad[2], arm.upper_rad[2], n_yaw))
+        d = np.where(ok, np.linalg.norm(arm.elbows(q) - elbow, axis=1), np.inf)
+        j = int(np.argmin(d))          # the first of equal distances, as the batch loop's strict '<'
+        return tuple(q[j].tolist()) if d[j] < _distance(arm.elbow(q_start), elbow) else q_start
+
     def solve(self, target_wrist_in_torso, elbow_target=None,
               refine_iterations: int = DEFAULT_REFINE_ITERATIONS) -> np.ndarray:
-        """Joint angles (4,) [rad] within limits for one wrist target (3,) [m, torso]."""
-        wrist, single = _as_targets("target_wrist_in_torso", target_wrist_in_torso)
+        """Joint angles (4,) [rad] within limits for one wrist target (3,) [m, torso] (or (N, 4)
+        for targets (N, 3))."""
+        if np.shape(target_wrist_in_torso) == (3,):
+            wrist = _as_target("target_wrist_in_torso", target_wrist_in_torso)
+            return self.solve_one(wrist, elbow_target, refine_iterations)[0]
+        wrist, _ = _as_targets("target_wrist_in_torso", target_wrist_in_torso)
         elbow = None if elbow_target is None else _as_targets("elbow_target", elbow_target)[0]
-        result = self.solve_batch(wrist, elbow, refine_iterations)
-        return result.q[0] if single else result.q
+        return self.solve_batch(wrist, elbow, refine_iterations).q

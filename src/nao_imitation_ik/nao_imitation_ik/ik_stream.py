@@ -81,32 +81,30 @@ class ArmIkStream:
         self.max_wrist_error_m = 0.0
 
     def on_elbow(self, side: str, xyz, stamp_ns: int) -> None:
-        self._elbow[side] = (np.asarray(xyz, float), stamp_ns)
+        self._elbow[side] = (tuple(float(v) for v in xyz), stamp_ns)
 
     def _elbow_for(self, side: str, stamp_ns: int):
         entry = self._elbow.get(side)
         if entry is None or abs(entry[1] - stamp_ns) > self.elbow_max_age_s * 1e9:
             return None
-        return entry[0][None, :]
+        return entry[0]
 
-    def _solve(self, side: str, xyz: np.ndarray, elbow) -> np.ndarray:
+    def _solve(self, side: str, xyz: tuple, elbow: tuple | None) -> np.ndarray:
         """One arm's joints (4,): refined IK from this arm's previous solution (temporal
         continuity, :func:`~nao_imitation_ik.ik_continuity.continuous_solve`), the first target
         and pure ANFIS (``refine_iterations`` 0) solved on their own."""
         solver, previous = self.solvers[side], self._previous.get(side)
         if self.refine_iterations > 0 and previous is not None:
-            q, error, fell_back = continuous_solve(solver, xyz, None if elbow is None else elbow[0],
-                                                   previous, self.refine_iterations)
+            q, error, fell_back = continuous_solve(solver, xyz, elbow, previous, self.refine_iterations)
         else:
-            result = solver.solve_batch(xyz[None, :], elbow, self.refine_iterations)
-            q, error, fell_back = result.q[0], float(result.wrist_error_m[0]), bool(result.fell_back[0])
+            q, error, fell_back = solver.solve_one(xyz, elbow, self.refine_iterations)
         self._previous[side] = q
         self.fallbacks += int(fell_back)
         self.max_wrist_error_m = max(self.max_wrist_error_m, error)
         return q
 
     def on_wrist(self, side: str, xyz, stamp_ns: int):
-        q = self._solve(side, np.asarray(xyz, float), self._elbow_for(side, stamp_ns))
+        q = self._solve(side, tuple(float(v) for v in xyz), self._elbow_for(side, stamp_ns))
         mine, other = self._solved[side], self._solved["R" if side == "L" else "L"]
         mine[stamp_ns] = _Solved(stamp_ns, q)
         if stamp_ns not in other:
