@@ -249,6 +249,63 @@ def print_floors(cases, hebbian_by_name, n_periods=3):
     print("  (Hebbian with the parameters tuned for each demonstration above)")
 
 
+def layer1_repeatability(n_periods=6):
+    """Layer 1's cycle-consistent ElbowYaw pass (nao_imitation_ik.ik_cyclic): per demonstration,
+    the cycle-to-cycle variation of each ElbowYaw (first n_periods periods, % of its motion) and
+    the LS test error (3 periods, max joint) without / with the pass; plot of the dumbbell press's
+    RElbowYaw both ways."""
+    try:
+        from nao_imitation_ik.pipeline import mocap_to_joint_targets
+    except Exception as exc:
+        print(f"layer 1 unavailable ({type(exc).__name__}: {exc})")
+        return
+    from nao_imitation_cpg.error_floor import cycle_variation_pct
+    demos = ROOT / "src" / "nao_imitation_ik" / "nao_imitation_ik" / "demos"
+    files = [(p, "nao_demo") for p in sorted(demos.glob("*.c3d"))]
+    racing = ROOT.parent / "shared" / "data" / "mocap" / "racing_full.c3d"
+    if racing.is_file():
+        files.append((racing, "racing_full"))
+    print("\nlayer 1, cycle-consistent ElbowYaw pass (ik_cyclic): cycle variation of ElbowYaw "
+          f"({n_periods} periods, % of motion) and LS test error (3 periods, max joint), without -> with:")
+    traces = {}
+    for path, marker_set in files:
+        row = {}
+        for cyclic in (False, True):
+            traj = mocap_to_joint_targets(path, marker_set, cycle_consistent=cyclic)
+            t, q, names = traj.times_s - traj.times_s[0], traj.q, tuple(traj.names)
+            period = prepare_demonstration(t[t < 10], q[t < 10], names).period_s
+            window = (t < n_periods * period) & np.all(np.isfinite(q), axis=1)
+            rom = np.nanmax(q[t < 3 * period], 0) - np.nanmin(q[t < 3 * period], 0)
+            var = cycle_variation_pct(t[window], q[window], period, rom)
+            res, _ = evaluate("ls", t, q, q, names, 3 * period, period)
+            yaw = [names.index(n) for n in ("LElbowYaw", "RElbowYaw")]
+            row[cyclic] = (var[yaw], res[1].max())
+            if path.stem == "dumbbell_press":
+                traces[cyclic] = (t, np.degrees(q[:, names.index("RElbowYaw")]),
+                                  np.degrees(q[:, names.index("RElbowRoll")]))
+        (v0, e0), (v1, e1) = row[False], row[True]
+        print(f"  {path.name:<22} L/R ElbowYaw cycle var. {v0[0]:5.2f} / {v0[1]:5.2f} -> {v1[0]:5.2f} / {v1[1]:5.2f} %; "
+              f"LS test {e0:6.2f} -> {e1:6.2f} %")
+    if traces:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        FIG_DIR.mkdir(parents=True, exist_ok=True)
+        fig, ax = plt.subplots(figsize=(9, 3.4))
+        for cyclic, style in ((False, "C0-"), (True, "C3-")):
+            t, yaw_deg, _ = traces[cyclic]
+            ax.plot(t, yaw_deg, style, lw=1, label="RElbowYaw, " + ("cycle-consistent pass" if cyclic else "continuity only"))
+        ax.plot(traces[True][0], traces[True][2], "k:", lw=0.8, label="RElbowRoll (near 0: straight elbow)")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("deg")
+        ax.set_title("dumbbell_press: layer-1 RElbowYaw where the elbow is nearly straight")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(FIG_DIR / "cpg_layer1_cyclic_elbow_yaw.png", dpi=110)
+        plt.close(fig)
+        print(f"  plot: {FIG_DIR / 'cpg_layer1_cyclic_elbow_yaw.png'}")
+
+
 # --- perturbation and limits (network core) ---------------------------------------------
 def perturbation_recovery(fit, kicks=(0.25, 0.5, 1.0, 2.0), rate_hz=100.0):
     """Periods until every joint is back within 1 % of its range of the learned rhythm."""
@@ -424,6 +481,7 @@ def main(argv=None):
         print(f"    max: plain {extra['test_joint'].max():.2f} %, aligned {extra['test_aligned'].max():.2f} % of motion; "
               f"plain {extra['test_nao_pct'].max():.2f} % of NAO range")
     print_floors(cases, hebbian_by_name)
+    layer1_repeatability()
     if args.layer1_only:
         return
     name, t, noisy, truth, names = cases[1]

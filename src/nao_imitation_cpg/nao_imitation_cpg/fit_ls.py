@@ -11,7 +11,11 @@ candidate f the best weights of all joints come from one linear least-squares so
 joint scaled by its range of motion, is scanned on a grid fine enough to resolve its minima
 (spacing 1/(10 K T) for K harmonics over a window of T seconds), then refined by bounded Brent
 minimisation (scipy) around the best grid point. The number of harmonics is chosen from
-1..K_max by the Bayesian information criterion.
+1..K_max by the Bayesian information criterion (``harmonic_rule="bic"``, default) or by hold-out
+validation inside the learning window (``"holdout"``: fit on the window minus its last
+``holdout_periods`` periods, keep the K that predicts them best, refit on the whole window).
+On the layer-1 trajectories the two rules differ by less than 0.6 points of test error
+(docs/layer2_cpg.md), so BIC stays the default.
 """
 from __future__ import annotations
 

@@ -95,9 +95,8 @@ def match_next_cycle(features: np.ndarray, period: float, window: float = MATCH_
                      direction: int = 1) -> np.ndarray:
     """(T,) index of each frame's match one cycle later (``direction`` -1: earlier): the frame
     within period * (1 +- window) whose features (T, D) and their rates are nearest (squared
-    distance); -1 where
-    that nearest frame is on the window's edge (the match lies outside the window or the
-    recording)."""
+    distance); -1 where that nearest frame is on the window's edge (the match lies outside the
+    window or the recording)."""
     n = len(features)
     # positions alone are ambiguous at turning points (the arm passes the same place going and
     # coming back): velocities, scaled to the same units (x period / 2 pi), tell the two apart
@@ -164,7 +163,8 @@ def _viterbi(unary: np.ndarray, q: np.ndarray, weight: float) -> np.ndarray:
 
 
 def _solve_path(geom, wrist, elbow, reference, first_q, keep, pull, weight):
-    """ElbowYaw path (T,) and q (T, 4) of the cost in the module docstring."""
+    """q (T, 4) on the ElbowYaw path of least cost (module docstring); ``keep`` rows and rows
+    without a feasible member keep ``first_q``."""
     lo, hi = geom.lower_rad[2], geom.upper_rad[2]
     yaw = None
     n = len(wrist)
@@ -193,8 +193,10 @@ def cycle_consistent_sequence(solver, wrist_in_torso, elbow_target, first: IkRes
                               weight: float = SMOOTHING_WEIGHT_M2_PER_RAD2, passes: int = 2,
                               max_cycles: int = 8) -> tuple[IkResult, CyclicReport]:
     """Second pass over a whole-trajectory solution ``first`` (from ``smooth_sequence``) of the
-    consecutive targets ``wrist_in_torso`` / ``elbow_target`` (T, 3): see the module docstring.
-    Without elbow targets (nothing to trade against) or a clear period, ``first`` is returned."""
+    consecutive targets ``wrist_in_torso`` / ``elbow_target`` (T, 3) (frames taken as evenly
+    spaced: a short gap dropped from the sequence shifts the matches by its length, which the
+    +-``MATCH_WINDOW`` search absorbs): see the module docstring. Without elbow targets
+    (nothing to trade against) or a clear period, ``first`` is returned."""
     wrist = np.atleast_2d(np.asarray(wrist_in_torso, float))
     if elbow_target is None or len(wrist) != len(first.q) or len(wrist) < 40:
         return first, CyclicReport(False, float("nan"), 0.0)
