@@ -5,10 +5,12 @@ NAO's limits, seeded) and for the targets of the real recording ``racing_full.c3
 wrist error |FK(IK(target)) - target| median / p99 / max [mm] of pure ANFIS (the paper),
 the default refined IK, and Pinocchio damped least squares started from NAO's neutral
 posture (with its time per solve); IK solves/s in a batch; the ``anfis_ik`` node's per-message
-latency over DDS; training time and peak memory of both arms (``--no-training`` skips it,
+latency (in process: minimum over repeated passes of wall and thread CPU time; over DDS: the
+node's own diagnostics), on random targets and on the replayed karate demo, with elbow
+targets; training time and peak memory of both arms (``--no-training`` skips it,
 ~5 minutes); and the end-to-end counts on the recording.
 
-    python benchmarks/bench_ik.py [--n 20000] [--no-training] [--no-node]
+    python benchmarks/bench_ik.py [--n 20000] [--no-training] [--no-node] [--speed-only]
 """
 from __future__ import annotations
 
@@ -75,28 +77,74 @@ def accuracy(label: str, solver: IkSolver, targets: np.ndarray, n_pinocchio: int
     print(f"    Pinocchio DLS neutral {stats_mm(err)}   ({len(sub)} targets, {per_solve_ms:.3f} ms/solve)")
 
 
-def single_solve_latency(solver: IkSolver, targets: np.ndarray, n: int = 2000) -> None:
-    times = []
-    for t in targets[:n]:
-        t0 = time.perf_counter()
-        solver.solve(t)
-        times.append(time.perf_counter() - t0)
-    times = 1e3 * np.array(times)
-    print(f"  one solve at a time ({solver.side}): p50 {np.median(times):.3f} ms, "
-          f"p99 {np.percentile(times, 99):.3f} ms")
+def _percentiles_ms(seconds) -> str:
+    ms = 1e3 * np.asarray(seconds)
+    return f"p50 {np.median(ms):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms, max {ms.max():.3f} ms"
+
+
+def single_solve_latency(solver: IkSolver, targets: np.ndarray, n: int = 2000, repeats: int = 3) -> None:
+    """``IkSolver.solve`` one target at a time: wall time per call, and per target the minimum
+    over ``repeats`` passes (robust to the other jobs of a shared machine)."""
+    times = np.empty((repeats, min(n, len(targets))))
+    for r in range(repeats):
+        for k, t in enumerate(targets[:n]):
+            t0 = time.perf_counter()
+            solver.solve(t)
+            times[r, k] = time.perf_counter() - t0
+    print(f"  one IkSolver.solve at a time ({solver.side}): first pass {_percentiles_ms(times[0])}; "
+          f"min of {repeats} passes {_percentiles_ms(times.min(axis=0))}")
+
+
+def random_stream(solvers, n: int, seed: int) -> dict:
+    """Wrist and elbow targets (n, 3) per arm of joint configurations drawn uniformly within the
+    limits: consecutive targets unrelated (the worst case for the warm start)."""
+    rngs = dict(zip(SIDES, np.random.default_rng(seed).spawn(2)))
+    out = {}
+    for s in SIDES:
+        arm = solvers[s].arm
+        q = rngs[s].uniform(arm.lower_rad, arm.upper_rad, (n, 4))
+        out[s] = (arm.wrist_in_torso(q), arm.elbow_in_torso(q))
+    return out
 
 
 def demo_stream(solvers, name: str) -> dict:
-    """The retargeted wrist targets of a shipped demonstration, per arm (frames with both arms)."""
+    """The retargeted wrist and elbow targets of a shipped demonstration, per arm (frames with
+    both arms)."""
     from nao_imitation_ik.mocap import targets_from_file
     targets, _, _ = targets_from_file(DEMOS / name, "nao_demo", arms={s: solvers[s].arm for s in SIDES})
-    both = np.all(np.isfinite(targets.wrist_in_torso["L"]), axis=1) & np.all(np.isfinite(targets.wrist_in_torso["R"]), axis=1)
-    return {s: targets.wrist_in_torso[s][both] for s in SIDES}
+    both = np.all([np.isfinite(points[s]).all(axis=1) for points in (targets.wrist_in_torso, targets.elbow_in_torso)
+                   for s in SIDES], axis=0)
+    return {s: (targets.wrist_in_torso[s][both], targets.elbow_in_torso[s][both]) for s in SIDES}
+
+
+def stream_latency(solvers, stream: dict, label: str, repeats: int = 5) -> None:
+    """The node's per-message work without ROS (:class:`ArmIkStream`, default refined settings,
+    continuity on): per frame and arm the wrist target, then the elbow target (the order in which
+    marker_replay publishes and anfis_ik takes them, so each wrist meets the previous frame's
+    elbow), replayed ``repeats`` times. Per message: the minimum wall time and the minimum
+    thread CPU time over the passes, so other jobs' preemptions of a shared machine drop out."""
+    from nao_imitation_ik.ik_stream import ArmIkStream
+    n = len(stream["L"][0])
+    wall, cpu = np.empty((repeats, 2 * n)), np.empty((repeats, 2 * n))
+    for r in range(repeats):
+        ik = ArmIkStream(solvers, DEFAULT_REFINE_ITERATIONS)
+        for i in range(n):
+            for j, s in enumerate(SIDES):
+                wrist, elbow = stream[s]
+                t0, c0 = time.perf_counter(), time.thread_time()
+                ik.on_wrist(s, wrist[i], i)
+                cpu[r, 2 * i + j], wall[r, 2 * i + j] = time.thread_time() - c0, time.perf_counter() - t0
+                if elbow is not None:
+                    ik.on_elbow(s, elbow[i], i)
+    print(f"  ArmIkStream.on_wrist in process, {n} frame pairs ({label}): min of {repeats} passes per message: "
+          f"wall {_percentiles_ms(wall.min(axis=0))}; thread CPU {_percentiles_ms(cpu.min(axis=0))}; "
+          f"single pass wall {_percentiles_ms(wall[0])}; independent solution won {ik.fallbacks} times per pass")
 
 
 def node_latency(targets: dict, n_frames: int = 600, label: str = "random held-out targets") -> None:
-    """Start anfis_ik, publish frame pairs of ``targets`` at 100 Hz, read its latency from
-    diagnostics and measure the round trip target -> joint_targets here."""
+    """Start anfis_ik, publish frame pairs of ``targets`` (per arm: wrist (N, 3), elbow (N, 3) or
+    None) at 100 Hz, each arm's wrist then its elbow target (as marker_replay), read the node's
+    processing latency from diagnostics and measure the round trip target -> joint_targets here."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
@@ -124,23 +172,28 @@ def node_latency(targets: dict, n_frames: int = 600, label: str = "random held-o
             if status.name.endswith("anfis_ik"):
                 diag.update({kv.key: kv.value for kv in status.values})
 
+    def pose(stamp, xyz):
+        msg = PoseStamped()
+        msg.header.frame_id, msg.header.stamp = "torso", stamp
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in xyz)
+        return msg
+
     node.create_subscription(JointState, "imitation/joint_targets", on_joints, 100)
     node.create_subscription(DiagnosticArray, "diagnostics", on_diag, 10)
-    pubs = {s: node.create_publisher(PoseStamped, t, 100)
-            for s, t in (("L", "left_wrist/target"), ("R", "right_wrist/target"))}
+    topics = {"L": ("left_wrist/target", "left_elbow/target"), "R": ("right_wrist/target", "right_elbow/target")}
+    pubs = {s: tuple(node.create_publisher(PoseStamped, t, 100) for t in topics[s]) for s in SIDES}
     try:
         deadline = time.monotonic() + 60
-        while not all(p.get_subscription_count() for p in pubs.values()) and time.monotonic() < deadline:
+        while not all(p.get_subscription_count() for ps in pubs.values() for p in ps) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         for i in range(n_frames):
             stamp = node.get_clock().now().to_msg()
             sent[(stamp.sec, stamp.nanosec)] = time.perf_counter()
-            for side, pub in pubs.items():
-                msg = PoseStamped()
-                msg.header.frame_id, msg.header.stamp = "torso", stamp
-                x, y, z = targets[side][i % len(targets[side])]
-                msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(x), float(y), float(z)
-                pub.publish(msg)
+            for side, (wrist_pub, elbow_pub) in pubs.items():   # as marker_replay: wrist, then elbow
+                wrist, elbow = targets[side]
+                wrist_pub.publish(pose(stamp, wrist[i % len(wrist)]))
+                if elbow is not None:
+                    elbow_pub.publish(pose(stamp, elbow[i % len(elbow)]))
             t_next = time.perf_counter() + 0.01
             while time.perf_counter() < t_next:
                 executor.spin_once(timeout_sec=0.002)
@@ -153,9 +206,10 @@ def node_latency(targets: dict, n_frames: int = 600, label: str = "random held-o
         proc.send_signal(subprocess.signal.SIGINT)
         proc.wait(10)
     rt = 1e3 * np.array(round_trip)
-    print(f"  anfis_ik node, {n_frames} frame pairs at 100 Hz ({label}): processing latency per message "
-          f"p50 {float(diag.get('latency_p50_ms', 'nan')):.3f} ms, p99 {float(diag.get('latency_p99_ms', 'nan')):.3f} ms "
-          f"(node diagnostics); round trip right target -> joint_targets over DDS p50 "
+    print(f"  anfis_ik node, {n_frames} frame pairs at 100 Hz ({label}): processing latency "
+          f"per message p50 {float(diag.get('latency_p50_ms', 'nan')):.3f} ms, p99 {float(diag.get('latency_p99_ms', 'nan')):.3f} ms, "
+          f"its thread CPU time p50 {float(diag.get('cpu_latency_p50_ms', 'nan')):.3f} ms, "
+          f"p99 {float(diag.get('cpu_latency_p99_ms', 'nan')):.3f} ms (node diagnostics); round trip right target -> joint_targets over DDS p50 "
           f"{np.median(rt):.2f} ms, p99 {np.percentile(rt, 99):.2f} ms ({len(rt)} received)")
 
 
@@ -226,33 +280,52 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=12345)
     parser.add_argument("--no-training", action="store_true")
     parser.add_argument("--no-node", action="store_true")
+    parser.add_argument("--speed-only", action="store_true", help="only the == speed section (no training)")
     args = parser.parse_args()
     solvers = {s: IkSolver(s) for s in SIDES}
     rngs = dict(zip(SIDES, np.random.default_rng(args.seed).spawn(2)))
     held_out = {s: held_out_targets(solvers[s].arm, args.n, rngs[s]) for s in SIDES}
+    if not args.speed_only:
+        accuracy_and_continuity(solvers, held_out, args.n_pinocchio)
+    speed(solvers, held_out, args.seed, args.no_node)
+    if not (args.no_training or args.speed_only):
+        print("== training")
+        training_cost()
+    return 0
+
+
+def accuracy_and_continuity(solvers, held_out, n_pinocchio) -> None:
     print("== wrist error on held-out reachable targets (uniform joint configurations)")
     for s in SIDES:
-        accuracy("held-out", solvers[s], held_out[s], args.n_pinocchio)
+        accuracy("held-out", solvers[s], held_out[s], n_pinocchio)
     print("== end to end: racing_full.c3d")
     if RACING.is_file():
-        racing = end_to_end(solvers, args.n_pinocchio)
+        racing = end_to_end(solvers, n_pinocchio)
         print("== wrist error on the targets of racing_full.c3d (after retargeting)")
         for s in SIDES:
-            accuracy("racing", solvers[s], racing[s], args.n_pinocchio)
+            accuracy("racing", solvers[s], racing[s], n_pinocchio)
     else:
         print(f"  {RACING} not found: skipped")
     print("== temporal continuity: per-frame joint steps (shipped demos at 100 Hz, racing_full at 70 Hz)")
     continuity(solvers)
-    print("== speed")
+
+
+def speed(solvers, held_out, seed: int, no_node: bool) -> None:
+    print(f"== speed (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     for s in SIDES:
         single_solve_latency(solvers[s], held_out[s])
-    if not args.no_node:
-        node_latency(held_out)  # unrelated targets: the worst case for the warm start
-        node_latency(demo_stream(solvers, "karate_punch.c3d"), label="the karate demonstration as replayed")
-    if not args.no_training:
-        print("== training")
-        training_cost()
-    return 0
+    random, karate = random_stream(solvers, 600, seed), demo_stream(solvers, "karate_punch.c3d")
+    # random targets: each unrelated to the previous one (the warm start's worst case; with elbow
+    # targets each wrist also meets the previous, unrelated, elbow)
+    streams = {"random held-out targets, no elbow targets": {s: (random[s][0], None) for s in SIDES},
+               "random held-out targets with elbow targets": random,
+               "karate demo as replayed, no elbow targets": {s: (karate[s][0], None) for s in SIDES},
+               "karate demo as replayed with elbow targets": karate}
+    for label, stream in streams.items():
+        stream_latency(solvers, stream, label)
+    if not no_node:
+        for label, stream in streams.items():
+            node_latency(stream, label=label)
 
 
 if __name__ == "__main__":

@@ -82,6 +82,9 @@ def test_targets_in_joint_targets_out_and_bad_input_counted(ros_graph, rclpy_nod
     values = _diag_values(diagnostics)
     assert values["state"] == "running"
     assert 0 < float(values["latency_p50_ms"]) <= float(values["latency_p99_ms"])
+    # the callback's thread CPU time cannot exceed its wall time (preemption only adds wall time)
+    assert 0 < float(values["cpu_latency_p50_ms"]) <= float(values["cpu_latency_p99_ms"])
+    assert float(values["cpu_latency_p50_ms"]) <= float(values["latency_p50_ms"]) * 1.05 + 0.01
     assert float(values["max_wrist_error_mm"]) < 0.1
     assert proc.poll() is None
     assert ros_graph.stop(proc) == 0, ros_graph.log(proc)

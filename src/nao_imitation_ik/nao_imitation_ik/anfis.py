@@ -53,6 +53,7 @@ import bisect
 import functools
 import itertools
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -199,7 +200,7 @@ def evaluate_one(x, params: AnfisParams) -> np.ndarray:
     product t-norm, normalisation, first-order consequents); memberships and firing strengths
     on Python floats, the consequents of the 8 rules in three array operations. Why: for one
     sample the vectorised :func:`evaluate` spends ~60 us in numpy call overhead on (1, 8)
-    arrays; this costs ~15 us (the node solves one target per message).
+    arrays; this costs ~25 us (the node solves one target per message).
     """
     n_inputs, n_mf = params.centres.shape
     corners, strides = _corner_table(n_inputs, n_mf)
@@ -210,20 +211,13 @@ def evaluate_one(x, params: AnfisParams) -> np.ndarray:
         t.append(min(max((xs[d] - row[k]) / (row[k + 1] - row[k]), 0.0), 1.0))
         cell += k * strides[d]
     rules = np.array([cell + offset for _, offset in corners])
-    w = [_product(td if bd else 1.0 - td for bd, td in zip(bits, t)) for bits, _ in corners]
+    w = [math.prod(td if bd else 1.0 - td for bd, td in zip(bits, t)) for bits, _ in corners]
     total = sum(w)
     # y = sum_c wbar_c [x - a_c, 1] . theta_c: the weighted regressors of the C rules, one product
     weighted = [v for wc, anchor in zip(w, params.anchors.take(rules, axis=0).tolist())
                 for v in [wc / total * (xd - ad) for xd, ad in zip(xs, anchor)] + [wc / total]]
     consequents = params.consequents.take(rules, axis=0)                 # (C, D + 1, M)
     return np.array(weighted) @ consequents.reshape(len(rules) * (n_inputs + 1), -1)
-
-
-def _product(values) -> float:
-    out = 1.0
-    for v in values:
-        out *= v
-    return out
 
 
 @dataclass

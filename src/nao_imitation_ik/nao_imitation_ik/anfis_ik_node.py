@@ -14,7 +14,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from nao_imitation_ik.ik_solver import DEFAULT_REFINE_ITERATIONS
-from nao_imitation_ik.ik_stream import LatencyWindow, ArmIkStream, load_solvers, monotonic_s, reject_reason
+from nao_imitation_ik.ik_stream import LatencyWindow, ArmIkStream, cpu_time_s, load_solvers, monotonic_s, reject_reason
 from nao_sim_bridge.ros_diagnostics import NodeDiagnostics
 
 DEFAULTS = {"model": "", "refine_iterations": DEFAULT_REFINE_ITERATIONS, "max_stamp_age_s": 1.0,
@@ -41,7 +41,7 @@ class AnfisIkNode(Node):
         self.diag = NodeDiagnostics(self)
         self.stream = ArmIkStream(load_solvers(self.p["model"]), self.p["refine_iterations"],
                                   self.p["elbow_max_age_s"])
-        self.latency = LatencyWindow()
+        self.latency, self.cpu_latency = LatencyWindow(), LatencyWindow()
         self.published = 0
         self.pub = self.create_publisher(JointState, "imitation/joint_targets", 50)
         for side, (wrist_topic, elbow_topic) in TOPICS.items():
@@ -85,7 +85,7 @@ class AnfisIkNode(Node):
             self.stream.on_elbow(side, *target)
 
     def _on_wrist(self, side: str, msg: PoseStamped) -> None:
-        t0 = monotonic_s()
+        t0, c0 = monotonic_s(), cpu_time_s()
         target = self._accepted(TOPICS[side][0], msg)
         if target is None:
             return
@@ -97,6 +97,7 @@ class AnfisIkNode(Node):
             self.pub.publish(js)
             self.published += 1
         self.latency.add(monotonic_s() - t0)
+        self.cpu_latency.add(cpu_time_s() - c0)
 
     def _report(self) -> None:
         self.diag.set("published", self.published)
@@ -104,6 +105,8 @@ class AnfisIkNode(Node):
         self.diag.set("refine_iterations", self.p["refine_iterations"])
         self.diag.set("latency_p50_ms", self.latency.percentile_ms(50))
         self.diag.set("latency_p99_ms", self.latency.percentile_ms(99))
+        self.diag.set("cpu_latency_p50_ms", self.cpu_latency.percentile_ms(50))
+        self.diag.set("cpu_latency_p99_ms", self.cpu_latency.percentile_ms(99))
         self.diag.set("max_wrist_error_mm", 1e3 * self.stream.max_wrist_error_m)
 
 

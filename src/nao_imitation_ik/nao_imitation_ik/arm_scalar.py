@@ -21,7 +21,6 @@ for the elbow joints, :math:`R_y\\, \\partial R_z / \\partial q_1\\, u` and
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -29,12 +28,8 @@ __all__ = ["ScalarArm", "LIMIT_TOLERANCE_RAD"]
 
 LIMIT_TOLERANCE_RAD = 1e-9     # as ArmGeometry.within_limits: closed-form members may graze a limit
 
-# the closed form written once, evaluated on floats (math) or on arrays over a grid (numpy)
-_FLOAT = SimpleNamespace(cos=math.cos, sin=math.sin, atan2=math.atan2, acos=math.acos, sqrt=math.sqrt,
-                         hypot=math.hypot, clip=lambda x, lo, hi: min(max(x, lo), hi))
-_ARRAY = SimpleNamespace(cos=np.cos, sin=np.sin, atan2=np.arctan2, acos=np.arccos, sqrt=np.sqrt,
-                         hypot=np.hypot, clip=np.clip)
 _TWO_PI = 2.0 * math.pi
+_NO_MEMBER = ((math.nan,) * 4, False)
 _REFINE_FRACTIONS = np.linspace(0.0, 1.0, 16).tolist()     # as canonical_solution's refinement grids
 
 
@@ -58,6 +53,7 @@ class ScalarArm:
         self._offset_sq = o[0] * o[0] + o[1] * o[1] + o[2] * o[2]
         self._lower_tol = np.asarray(self.lower_rad) - LIMIT_TOLERANCE_RAD
         self._upper_tol = np.asarray(self.upper_rad) + LIMIT_TOLERANCE_RAD
+        self._lower_tol_t, self._upper_tol_t = tuple(self._lower_tol.tolist()), tuple(self._upper_tol.tolist())
 
     # -- forward kinematics ---------------------------------------------------------------
     def _rotate(self, cp, sp, cr, sr, u):
@@ -126,36 +122,55 @@ class ScalarArm:
         return np.stack([s[0] + cp * vx + sinp * uz, s[1] + sinr * ux + cr * uy, s[2] - sinp * vx + cp * uz], 1)
 
     # -- the solution family ---------------------------------------------------------------
-    def _member(self, xp, wrist, elbow_yaw):
-        """Closed form of :func:`arm_redundancy.solve_with_elbow_yaw` for one target ``wrist``
-        (3 floats) and ``elbow_yaw`` a float (``xp`` = math) or an array (``xp`` = numpy)."""
+    def member(self, wrist, elbow_yaw_rad: float):
+        """(q (4 floats), ok): the family member reaching ``wrist`` with this ElbowYaw; ``ok``
+        False (and q NaN) where it does not exist or leaves the joint limits (within 1e-9 rad).
+
+        :meth:`_member`'s formula on floats, written out with early exits: this is the inner
+        loop of every ElbowYaw grid of the node's path (tested against the batched form)."""
+        ey = float(elbow_yaw_rad)
+        lo, hi = self._lower_tol_t, self._upper_tol_t
+        if not lo[2] <= ey <= hi[2]:
+            return _NO_MEMBER
         s, o, length = self.shoulder, self.offset, self.forearm_m
         dx, dy, dz = wrist[0] - s[0], wrist[1] - s[1], wrist[2] - s[2]
         r2 = dx * dx + dy * dy + dz * dz
-        k = (r2 - self._offset_sq - length ** 2) / (2.0 * length)
-        cos_ey = xp.cos(elbow_yaw)
-        ratio = k / xp.hypot(o[0], o[1] * cos_ey)
-        er = xp.atan2(o[1] * cos_ey, o[0]) + self.roll_sign * xp.acos(xp.clip(ratio, -1.0, 1.0))
-        sin_er = xp.sin(er)
-        ux, uy, uz = o[0] + length * xp.cos(er), o[1] + length * cos_ey * sin_er, o[2] + length * xp.sin(elbow_yaw) * sin_er
+        cos_ey = math.cos(ey)
+        ratio = (r2 - self._offset_sq - length ** 2) / (2.0 * length) / math.hypot(o[0], o[1] * cos_ey)
+        if abs(ratio) > 1.0:
+            return _NO_MEMBER
+        er = math.atan2(o[1] * cos_ey, o[0]) + self.roll_sign * math.acos(ratio)
+        if not lo[3] <= er <= hi[3]:
+            return _NO_MEMBER
+        sin_er = math.sin(er)
+        ux, uy, uz = o[0] + length * math.cos(er), o[1] + length * cos_ey * sin_er, o[2] + length * math.sin(ey) * sin_er
         vx2 = r2 - dy * dy - uz * uz
-        vx = xp.sqrt(xp.clip(vx2, 0.0, math.inf))
-        sr = _wrap(xp.atan2(dy, vx) - xp.atan2(uy, ux))
-        sp = _wrap(xp.atan2(-dz, dx) - xp.atan2(-uz, vx))
-        return (sp, sr, elbow_yaw, er), (abs(ratio) <= 1.0) & (vx2 >= 0.0)
-
-    def member(self, wrist, elbow_yaw_rad: float):
-        """(q (4 floats), ok): the family member reaching ``wrist`` with this ElbowYaw; ``ok``
-        False where it does not exist or leaves the joint limits (within 1e-9 rad)."""
-        q, ok = self._member(_FLOAT, wrist, float(elbow_yaw_rad))
-        lo, hi, tol = self.lower_rad, self.upper_rad, LIMIT_TOLERANCE_RAD
-        return q, bool(ok) and all(lo[j] - tol <= q[j] <= hi[j] + tol for j in range(4))
+        if vx2 < 0.0:
+            return _NO_MEMBER
+        vx = math.sqrt(vx2)
+        sr = _wrap(math.atan2(dy, vx) - math.atan2(uy, ux))
+        sp = _wrap(math.atan2(-dz, dx) - math.atan2(-uz, vx))
+        if lo[0] <= sp <= hi[0] and lo[1] <= sr <= hi[1]:
+            return (sp, sr, ey, er), True
+        return _NO_MEMBER
 
     def members(self, wrist, elbow_yaws_rad: np.ndarray):
-        """(q (K, 4), ok (K,)): the family members for a grid of K ElbowYaw values."""
-        yaws = np.asarray(elbow_yaws_rad, float)
-        (sp, sr, ey, er), ok = self._member(_ARRAY, wrist, yaws)
-        q = np.stack([sp, sr, ey, er], axis=1)
+        """(q (K, 4), ok (K,)): the family members for a grid of K ElbowYaw values (the formula of
+        :meth:`member` on arrays: one numpy call per operation for the whole grid)."""
+        ey = np.asarray(elbow_yaws_rad, float)
+        s, o, length = self.shoulder, self.offset, self.forearm_m
+        dx, dy, dz = wrist[0] - s[0], wrist[1] - s[1], wrist[2] - s[2]
+        r2 = dx * dx + dy * dy + dz * dz
+        cos_ey = np.cos(ey)
+        ratio = (r2 - self._offset_sq - length ** 2) / (2.0 * length) / np.hypot(o[0], o[1] * cos_ey)
+        er = np.arctan2(o[1] * cos_ey, o[0]) + self.roll_sign * np.arccos(np.clip(ratio, -1.0, 1.0))
+        sin_er = np.sin(er)
+        ux, uy, uz = o[0] + length * np.cos(er), o[1] + length * cos_ey * sin_er, o[2] + length * np.sin(ey) * sin_er
+        vx2 = r2 - dy * dy - uz * uz
+        vx = np.sqrt(np.maximum(vx2, 0.0))
+        q = np.stack([_wrap(math.atan2(-dz, dx) - np.arctan2(-uz, vx)), _wrap(np.arctan2(dy, vx) - np.arctan2(uy, ux)),
+                      ey, er], axis=1)
+        ok = (np.abs(ratio) <= 1.0) & (vx2 >= 0.0)
         return q, ok & np.all((q >= self._lower_tol) & (q <= self._upper_tol), axis=1)
 
     def nearest_feasible_yaw(self, wrist, preferred_rad: float, n_grid: int, n_refine: int):

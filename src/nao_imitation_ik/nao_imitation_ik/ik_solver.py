@@ -204,34 +204,32 @@ def _distance(a, b) -> float:
 
 
 def _projected_step_one(arm, q, err, jac, lam, elbow_target, elbow_gain, elbow_damping):
-    """:func:`_projected_step` for one target (``jac``: 4 columns of 3 floats)."""
+    """:func:`_projected_step` (with :func:`_elbow_step`) for one target; ``jac``: 4 columns of
+    3 floats. The elbow task, where given: ``(I - J_f^+ J_f) dq_e`` with
+    ``dq_e = -gain J_e^+ (p_e - p*_e)``; only the shoulder joints move the elbow, so ``J_e`` has
+    two non-zero columns."""
     free = [True] * 4
-    elbow = None if elbow_target is None else arm.elbow_and_jacobian(q)
+    if elbow_target is not None:
+        p_e, jac_e = arm.elbow_and_jacobian(q)
+        elbow_err = (p_e[0] - elbow_target[0], p_e[1] - elbow_target[1], p_e[2] - elbow_target[2])
+        jac_e, mu2 = jac_e[:2], elbow_damping * elbow_damping
     lower, upper = arm.lower_rad, arm.upper_rad
     for _pass in range(2):
         factor = _gram_cholesky(jac, free, lam * lam)
         dq = _transpose_times(jac, free, _cholesky_solve(factor, err))
-        if elbow is not None:
-            step = _elbow_step_one(elbow, elbow_target, jac, free, factor, elbow_gain, elbow_damping)
-            dq = [a + b for a, b in zip(dq, step)]
+        if elbow_target is not None:
+            e0, e1 = _transpose_times(jac_e, free, _cholesky_solve(_gram_cholesky(jac_e, free, mu2), elbow_err))
+            e0, e1 = -elbow_gain * e0, -elbow_gain * e1
+            (a0, a1, a2), (b0, b1, b2) = jac[0], jac[1]
+            back = _transpose_times(jac, free, _cholesky_solve(factor, (a0 * e0 + b0 * e1, a1 * e0 + b1 * e1,
+                                                                        a2 * e0 + b2 * e1)))   # J_f^+ J_f dq_e
+            dq = [dq[0] + e0 - back[0], dq[1] + e1 - back[1], dq[2] - back[2], dq[3] - back[3]]
         blocked = [j for j in range(4) if free[j] and not lower[j] <= q[j] + dq[j] <= upper[j]]
         if not blocked:
             break
         for j in blocked:
             free[j] = False
     return dq
-
-
-def _elbow_step_one(elbow, elbow_target, jac, free, factor, gain, damping):
-    """:func:`_elbow_step` for one target: ``(I - J_f^+ J_f) dq_e``, ``dq_e = -gain J_e^+ (p_e - p*_e)``;
-    ``factor`` the Cholesky factor of the wrist task's ``J_f J_f^T + lambda^2 I``."""
-    p_e, jac_e = elbow
-    elbow_err = (p_e[0] - elbow_target[0], p_e[1] - elbow_target[1], p_e[2] - elbow_target[2])
-    y = _cholesky_solve(_gram_cholesky(jac_e, free, damping * damping), elbow_err)
-    dq_e = [-gain * v for v in _transpose_times(jac_e, free, y)]
-    moved = [sum(c[i] * d for c, d, f in zip(jac, dq_e, free) if f) for i in range(3)]   # J_f dq_e
-    back = _transpose_times(jac, free, _cholesky_solve(factor, moved))                  # J_f^+ J_f dq_e
-    return [d - b for d, b in zip(dq_e, back)]
 
 
 def _transpose_times(columns, free, y) -> list:
@@ -245,7 +243,12 @@ def _gram_cholesky(columns, free, damping2: float) -> tuple:
     a00 = a01 = a02 = a11 = a12 = a22 = 0.0
     for (x, y, z), f in zip(columns, free):
         if f:
-            a00, a01, a02, a11, a12, a22 = a00 + x * x, a01 + x * y, a02 + x * z, a11 + y * y, a12 + y * z, a22 + z * z
+            a00 += x * x
+            a01 += x * y
+            a02 += x * z
+            a11 += y * y
+            a12 += y * z
+            a22 += z * z
     l00 = math.sqrt(a00 + damping2)
     l10, l20 = a01 / l00, a02 / l00
     l11 = math.sqrt(a11 + damping2 - l10 * l10)

@@ -123,6 +123,12 @@ def monotonic_s() -> float:
     return time.perf_counter()
 
 
+def cpu_time_s() -> float:
+    """CPU time of the calling thread [s]: the latency figure that other jobs' preemptions on a
+    shared machine do not inflate (the executor runs callbacks in the spinning thread)."""
+    return time.thread_time()
+
+
 def load_solvers(model: str) -> dict:
     """An :class:`IkSolver` per arm. ``model``: '' (the shipped models), a directory holding
     ``anfis_L.npz`` and ``anfis_R.npz``, or a path containing ``{side}``."""
