@@ -51,15 +51,15 @@ def test_canonical_rule_is_the_feasible_elbow_yaw_closest_to_zero(side):
 
 @pytest.mark.parametrize("side", SIDES)
 def test_shipped_models_meet_the_pure_anfis_bounds_on_held_out_targets(side):
-    """Pure ANFIS (the paper's IK): median under 1 mm; the tail is bounded (see docs)."""
+    """Pure ANFIS (the paper's IK): the goals, median under 1 mm and p99 under 5 mm."""
     model = Anfis.load(model_path(side))
     assert model.metadata["side"] == side and model.metadata["n_per_joint"] == 30
+    assert model.metadata["wrist_space_fit"]["steps"] > 0
     assert model.params.centres.shape == (3, 9) and model.params.consequents.shape == (729, 4, 4)
     arm = ArmKinematics(side)
     errors = wrist_errors_mm(arm, model, _targets(arm, 4000, 3))
     assert np.median(errors) < 1.0
-    assert np.percentile(errors, 90) < 5.0
-    assert np.percentile(errors, 99) < 40.0
+    assert np.percentile(errors, 99) < 5.0
 
 
 @pytest.mark.parametrize("side", SIDES)

@@ -3,14 +3,16 @@
 One command regenerates ``nao_imitation_ik/models/anfis_L.npz``, ``anfis_R.npz`` and the
 training-curve plot ``anfis_training.png``::
 
-    train_anfis [--grid 30] [--epochs 10] [--step 0.25] [--out DIR] [--seed 0] [--sides LR]
+    train_anfis [--grid 30] [--epochs 4] [--wrist-steps 5] [--step 0.25] [--out DIR] [--seed 0] [--sides LR]
 
 Training set (the paper's): ``grid`` uniform values per joint over its range, all ``grid^4``
 combinations, wrist position by forward kinematics of the shared NAO model. Each sample's
 joints are then replaced by the canonical member of its solution family
 (:mod:`nao_imitation_ik.arm_redundancy`), so ANFIS learns one function instead of averaging
-branches. ``seed`` draws the held-out validation configurations whose wrist error is saved
-with the model.
+branches. Training: hybrid learning (:mod:`nao_imitation_ik.anfis`) on those joints, then the
+consequents re-solved for the wrist error the IK is judged by
+(:mod:`nao_imitation_ik.wrist_space_fit`). ``seed`` draws the held-out validation
+configurations whose wrist error is saved with the model.
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from nao_imitation_ik.anfis import Anfis
 from nao_imitation_ik.arm_redundancy import ArmGeometry, canonical_solution
 from nao_imitation_ik.ik_solver import wrist_sensitivity
 from nao_imitation_ik.kinematics import ArmKinematics
+from nao_imitation_ik.wrist_space_fit import fit_consequents_in_wrist_space
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 SIDES = ("L", "R")
@@ -44,6 +47,10 @@ def joint_grid(lower_rad, upper_rad, n_per_joint: int) -> np.ndarray:
 
 SENSITIVITY_FLOOR = 0.01      # relative weight kept by a joint that barely moves the wrist
 SWING_REGION_WEIGHT = 0.1     # relative weight of samples whose ElbowYaw cannot be 0
+WRIST_ANCHOR = 1e-6           # [m^2/rad^2] joint-space pull to the rule (1 rad costs as 1 mm)
+WRIST_ROBUST_SCALE_M = 0.01   # Cauchy scale of the wrist-space reweighting
+DEFAULT_EPOCHS = 4            # hybrid-learning epochs (the wrist-space stage follows)
+DEFAULT_WRIST_STEPS = 5       # Levenberg-Marquardt steps of the wrist-space stage
 
 
 def training_set(arm: ArmKinematics, n_per_joint: int = 30):
@@ -79,8 +86,9 @@ def held_out_targets(arm: ArmKinematics, n: int, rng: np.random.Generator) -> np
 
 
 def train_arm(side: str, n_per_joint: int, epochs: int, rng: np.random.Generator,
-              step_fraction: float = 0.25, log=print) -> Anfis:
-    """Build the training set of arm ``side``, train, validate; returns the model."""
+              step_fraction: float = 0.25, wrist_steps: int = DEFAULT_WRIST_STEPS, log=print) -> Anfis:
+    """Build the training set of arm ``side``, train (hybrid learning on the rule's joints,
+    then ``wrist_steps`` wrist-space steps), validate; returns the model."""
     t0 = time.perf_counter()
     arm = ArmKinematics(side)
     x, y, w, dropped = training_set(arm, n_per_joint)
@@ -97,6 +105,16 @@ def train_arm(side: str, n_per_joint: int, epochs: int, rng: np.random.Generator
     spacing = float(np.mean(np.diff(model.params.centres, axis=1)))
     report = model.fit(x, y, epochs=epochs, weights=w, step_size=step_fraction * spacing,
                        progress=progress)
+
+    def wrist_progress(step, wrist_report):
+        log(f"[{side}] wrist-space step {step}/{wrist_steps}  training wrist error rmse "
+            f"{wrist_report.wrist_rmse_mm[-1]:.3f} mm, p99 {wrist_report.wrist_p99_mm[-1]:.3f} mm"
+            f"{'' if wrist_report.accepted[-1] else ' (step refused)'}  {time.perf_counter() - t0:.1f} s")
+
+    arm_geometry = ArmGeometry(arm)
+    wrist_report = fit_consequents_in_wrist_space(
+        model, x, y, arm_geometry.wrist, arm.lower_rad, arm.upper_rad, WRIST_ANCHOR,
+        steps=wrist_steps, robust_scale_m=WRIST_ROBUST_SCALE_M, progress=wrist_progress)
     errors = wrist_errors_mm(arm, model, held_out_targets(arm, 20000, rng))
     model.metadata = {
         "side": side, "joint_names": list(arm.joint_names), "inputs": "wrist x, y, z in torso [m]",
@@ -106,6 +124,12 @@ def train_arm(side: str, n_per_joint: int, epochs: int, rng: np.random.Generator
         "redundancy_rule": "ElbowYaw closest to 0 rad within joint limits",
         "weights": f"wrist sensitivity + {SENSITIVITY_FLOOR}; x {SWING_REGION_WEIGHT} where ElbowYaw != 0",
         "rmse_rad_per_epoch": report.rmse_per_epoch, "objective_per_epoch": report.objective_per_epoch, "step_size_per_epoch": report.step_size_per_epoch,
+        "wrist_space_fit": {
+            "steps": wrist_steps, "anchor_m2_per_rad2": WRIST_ANCHOR, "robust_scale_m": WRIST_ROBUST_SCALE_M,
+            "training_wrist_rmse_mm_per_step": wrist_report.wrist_rmse_mm,
+            "training_wrist_p99_mm_per_step": wrist_report.wrist_p99_mm,
+            "objective_per_step": wrist_report.objective, "accepted_per_step": wrist_report.accepted,
+            "damping_per_step": wrist_report.damping, "seconds": wrist_report.seconds},
         "training_seconds": time.perf_counter() - t0,
         "held_out_wrist_error_mm": {"n": len(errors), "median": float(np.median(errors)),
                                     "p99": float(np.percentile(errors, 99)), "max": float(errors.max())},
@@ -117,24 +141,33 @@ def train_arm(side: str, n_per_joint: int, epochs: int, rng: np.random.Generator
 
 
 def plot_training(models: dict, path: Path) -> None:
-    """Training curves as a PNG: the weighted objective E (relative to the least-squares-only
-    epoch 0, so gradient descent's gain shows) and the RMSE per joint, for each arm."""
+    """Training curves as a PNG: the weighted objective E of hybrid learning (relative to the
+    least-squares-only epoch 0, so gradient descent's gain shows), the RMSE per joint, and the
+    training wrist error (RMSE, p99) through the wrist-space stage, for each arm."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
     for side, model in models.items():
         objective = np.array(model.metadata["objective_per_epoch"])
         axes[0].plot(objective / objective[0], marker="o", label=f"{side} arm")
         rmse = np.array(model.metadata["rmse_rad_per_epoch"])
         for j, name in enumerate(model.metadata["joint_names"]):
             axes[1].plot(rmse[:, j], marker=".", label=name)
+        wrist = model.metadata.get("wrist_space_fit")
+        if wrist:
+            axes[2].plot(wrist["training_wrist_rmse_mm_per_step"], marker="o", label=f"{side} RMSE")
+            axes[2].plot(wrist["training_wrist_p99_mm_per_step"], marker="s", label=f"{side} p99")
     axes[0].set(title="hybrid learning: weighted error E / E(epoch 0)", xlabel="epoch (0 = least squares only)",
                 ylabel="relative E")
-    axes[1].set(title="training RMSE per joint (unweighted)", xlabel="epoch", ylabel="RMSE [rad]", yscale="log")
+    axes[1].set(title="hybrid learning: training RMSE per joint", xlabel="epoch", ylabel="RMSE [rad]", yscale="log")
+    axes[2].set(title="wrist-space stage: training wrist error", xlabel="Levenberg-Marquardt step (0 = after hybrid)",
+                ylabel="|FK(ANFIS(x)) - x| [mm]")
+    axes[2].axhline(5.0, color="grey", lw=0.8, ls="--")
     axes[0].legend()
     axes[1].legend(fontsize=6, ncol=2)
+    axes[2].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -143,21 +176,23 @@ def plot_training(models: dict, path: Path) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--grid", type=int, default=30, help="values per joint (paper: 30)")
-    parser.add_argument("--epochs", type=int, default=10, help="hybrid-learning epochs after the first LS")
+    parser.add_argument("--epochs", type=int, default=DEFAULT_EPOCHS, help="hybrid-learning epochs after the first LS")
+    parser.add_argument("--wrist-steps", type=int, default=DEFAULT_WRIST_STEPS,
+                        help="wrist-space Levenberg-Marquardt steps after hybrid learning (0: none)")
     parser.add_argument("--step", type=float, default=0.25,
                         help="initial gradient step (Jang's kappa) as a fraction of the MF spacing")
     parser.add_argument("--out", type=Path, default=MODELS_DIR, help="output directory")
     parser.add_argument("--seed", type=int, default=0, help="seed of the held-out validation sample")
     parser.add_argument("--sides", default="LR", help="arms to train (L, R or LR)")
     args = parser.parse_args(argv)
-    if args.grid < 2 or args.epochs < 0 or not set(args.sides) <= set(SIDES):
-        parser.error("need --grid >= 2, --epochs >= 0, --sides among L and R")
+    if args.grid < 2 or args.epochs < 0 or args.wrist_steps < 0 or not set(args.sides) <= set(SIDES):
+        parser.error("need --grid >= 2, --epochs >= 0, --wrist-steps >= 0, --sides among L and R")
     args.out.mkdir(parents=True, exist_ok=True)
     rngs = dict(zip(SIDES, np.random.default_rng(args.seed).spawn(len(SIDES))))
     t0 = time.perf_counter()
     models = {}
     for side in args.sides:
-        models[side] = train_arm(side, args.grid, args.epochs, rngs[side], args.step)
+        models[side] = train_arm(side, args.grid, args.epochs, rngs[side], args.step, args.wrist_steps)
         models[side].save(model_path(side, args.out))
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     plot_training(models, args.out / "anfis_training.png")

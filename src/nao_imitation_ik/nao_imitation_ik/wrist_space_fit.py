@@ -1,0 +1,239 @@
+"""Wrist-space least squares for ANFIS consequents: fit what the IK benchmark measures (no ROS).
+
+Hybrid learning (Jang 1993) fits each joint output to the redundancy rule's joint angles. But
+the IK is judged by the wrist: ``|FK(clip(ANFIS(x))) - x|``. Where the rule's joints vary
+fast (the 13 % of the workspace where ElbowYaw cannot be 0, and near the ShoulderPitch
+singularity where the wrist lies on the pitch axis) a joint-space fit spends its error in
+directions that move the wrist. This stage keeps the MFs of hybrid learning and re-solves the
+consequents ``Theta`` (P x M, P = 729 x 4) by Gauss-Newton / Levenberg-Marquardt on
+
+.. math:: E(\\Theta) = \\sum_n |FK(clip(\\hat q_n)) - x_n|^2
+          + \\sum_n \\sum_m \\lambda_{nm} (\\hat q_{nm} - q^*_{nm})^2,
+   \\qquad \\hat q_n = \\Theta^T \\phi_n
+
+(``phi_n`` the normalised firing strengths times ``[x - a_r, 1]``, the rows of the usual LS
+design; ``q*`` the rule's joints; ``lambda`` a small joint-space anchor that fixes the
+directions the wrist does not see: along the solution family, and joints clipped at a limit).
+Linearising FK at the current estimate ``q0`` (Jacobian ``J_n``, zero columns for clipped
+joints: clip has no derivative there, which also lets an estimate beyond a limit that the
+rule's joint sits on stay there at no cost) gives one linear least-squares problem per step:
+
+.. math:: \\sum_n |J_n (\\hat q_n - q_{0n}) - r_n|^2 + \\sum_m \\lambda_{nm} (\\hat q_{nm} - q^*_{nm})^2
+          + \\mu |\\hat q_n - q_{0n}|^2,\\quad r_n = x_n - FK(clip(q_{0n}))
+
+with normal equations ``sum_n (M_n kron phi_n phi_n^T) vec(Theta) = sum_n b_n kron phi_n``,
+``M_n = J_n^T J_n + diag(lambda_n) + mu I``, ``b_n = J_n^T (r_n + J_n q_0n) + lambda_n q*_n +
+mu q_0n``. The 4 outputs are now coupled (11,664 unknowns per arm); as in :mod:`anfis`, each
+sample fires one grid cell's 8 rules, so the normal equations are accumulated per cell as
+dense (4 x 32)^2 blocks and solved by sparse LU. ``mu`` is the Levenberg-Marquardt damping
+(Marquardt 1963): a step that raises ``E`` is refused and ``mu`` multiplied by 10; an
+accepted one divides it by 3.
+
+Why our own: the coupling through ``J_n`` and the 8-of-729 sparsity are specific to this
+model; a generic nonlinear least-squares library (scipy ``least_squares``) would form the
+810,000 x 11,664 Jacobian.
+"""
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import scipy.sparse
+import scipy.sparse.linalg
+from threadpoolctl import threadpool_limits
+
+from nao_imitation_ik.anfis import Anfis, AnfisInputError, firing
+
+__all__ = ["WristFitReport", "fit_consequents_in_wrist_space", "wrist_jacobian"]
+
+
+@dataclass
+class WristFitReport:
+    """Figures per Gauss-Newton step (step 0 = the start)."""
+
+    wrist_rmse_mm: list = field(default_factory=list)
+    wrist_p99_mm: list = field(default_factory=list)
+    objective: list = field(default_factory=list)
+    damping: list = field(default_factory=list)
+    accepted: list = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def wrist_jacobian(wrist_fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray, h_rad: float = 1e-6,
+                   batch_size: int = 100000):
+    """(wrist (N, 3) [m], d wrist / d q (N, 3, 4) [m/rad]) by central differences of the
+    vectorised forward kinematics ``wrist_fk`` ((N, 4) -> (N, 3)), batched."""
+    steps = np.concatenate([np.zeros((1, 4)), np.eye(4) * h_rad, -np.eye(4) * h_rad])
+    wrist, jac = np.empty((len(q), 3)), np.empty((len(q), 3, 4))
+    for s in range(0, len(q), batch_size):
+        qb = q[s:s + batch_size]
+        points = wrist_fk((qb[:, None, :] + steps[None]).reshape(-1, 4)).reshape(len(qb), 9, 3)
+        wrist[s:s + len(qb)] = points[:, 0]
+        jac[s:s + len(qb)] = np.transpose((points[:, 1:5] - points[:, 5:]) / (2.0 * h_rad), (0, 2, 1))
+    return wrist, jac
+
+
+class _CellDesign:
+    """The LS design of all samples, sorted by grid cell once (the MF centres are fixed here):
+    per sample its 32 design values ``phi`` (8 rules x [x - a_r, 1]); per cell a slice."""
+
+    def __init__(self, x, centres, anchors, batch_size: int = 65536):
+        n_mf, d = centres.shape[1], x.shape[1]
+        cells, phis = [], []
+        for s in range(0, len(x), batch_size):
+            xb = x[s:s + batch_size]
+            rules, strengths, (k, _, _) = firing(xb, centres)
+            local = xb[:, None, :] - anchors[rules]
+            reg = np.concatenate([local, np.ones(local.shape[:2] + (1,))], axis=2)
+            phis.append((strengths[:, :, None] * reg).reshape(len(xb), -1))
+            cells.append(np.ravel_multi_index(tuple(k.T), (n_mf - 1,) * d))
+        cell = np.concatenate(cells)
+        self.order = np.argsort(cell, kind="stable")
+        self.phi = np.concatenate(phis)[self.order]
+        cell = cell[self.order]
+        starts = np.flatnonzero(np.r_[True, np.diff(cell) != 0])
+        self.slices = [(int(c), slice(int(a), int(b)))
+                       for c, a, b in zip(cell[starts], starts, np.r_[starts[1:], len(cell)])]
+        self.columns = _cell_columns(n_mf, d)
+
+    def predict(self, theta: np.ndarray) -> np.ndarray:
+        """(N, M) outputs (sorted order) of consequents ``theta`` (P, M)."""
+        out = np.empty((len(self.phi), theta.shape[1]))
+        with threadpool_limits(limits=1, user_api="blas"):
+            for c, sl in self.slices:
+                out[sl] = self.phi[sl] @ theta[self.columns[c]]
+        return out
+
+    def normal_equations(self, m_mat: np.ndarray, b_vec: np.ndarray):
+        """Per-cell blocks G (n_cells, M, M, K, K) = sum_n M_n[m, m'] phi_n phi_n^T and
+        h (n_cells, M, K) = sum_n b_n[m] phi_n, for per-sample M_n (N, M, M), b_n (N, M)."""
+        n_out, k_cols = m_mat.shape[1], self.phi.shape[1]
+        gram = np.zeros((len(self.columns), n_out, n_out, k_cols, k_cols))
+        rhs = np.zeros((len(self.columns), n_out, k_cols))
+        pairs = list(itertools.combinations_with_replacement(range(n_out), 2))
+        with threadpool_limits(limits=1, user_api="blas"):
+            for c, sl in self.slices:
+                block, mm = self.phi[sl], m_mat[sl]
+                for i, j in pairs:
+                    g = (block * mm[:, i, j:j + 1]).T @ block
+                    gram[c, i, j] = g
+                    if i != j:
+                        gram[c, j, i] = g.T
+                rhs[c] = (block.T @ b_vec[sl]).T
+        return gram, rhs
+
+
+def _cell_columns(n_mf: int, d: int) -> np.ndarray:
+    """(n_cells, 2^D (D + 1)) parameter rows of Theta used by each grid cell (as in anfis)."""
+    cells = np.array(list(itertools.product(range(n_mf - 1), repeat=d)))
+    bits = np.array(list(itertools.product((0, 1), repeat=d)))
+    corners = cells[:, None, :] + bits[None]
+    rules = np.ravel_multi_index(tuple(corners[..., i] for i in range(d)), (n_mf,) * d)
+    return (rules[:, :, None] * (d + 1) + np.arange(d + 1)).reshape(len(cells), -1)
+
+
+def _solve(gram, rhs, cols, n_params, ridge):
+    """Assemble the sparse (M P, M P) system (index m * P + p), ridge relative to its mean
+    diagonal, and solve it by sparse LU (COLAMD ordering: 3-4 s here for 11,664 unknowns)."""
+    n_cells, n_out, _, k_cols, _ = gram.shape
+    idx = (np.arange(n_out)[None, :, None] * n_params + cols[:, None, :])         # (cells, M, K)
+    rows = np.broadcast_to(idx[:, :, None, :, None], gram.shape).ravel()
+    colx = np.broadcast_to(idx[:, None, :, None, :], gram.shape).ravel()
+    size = n_out * n_params
+    a = scipy.sparse.csc_matrix((gram.ravel(), (rows.astype(np.int32), colx.astype(np.int32))),
+                                shape=(size, size))
+    b = np.zeros(size)
+    np.add.at(b, idx.ravel(), rhs.ravel())
+    lam = ridge * max(float(a.diagonal().mean()), 1e-300)
+    theta = scipy.sparse.linalg.splu((a + lam * scipy.sparse.identity(size, format="csc")).tocsc()).solve(b)
+    return theta.reshape(n_out, n_params).T                                        # (P, M)
+
+
+def fit_consequents_in_wrist_space(model: Anfis, x, q_star, wrist_fk, lower_rad, upper_rad,
+                                   anchor_weights, steps: int = 5, damping: float = 1e-4,
+                                   ridge: float = 1e-9, sample_weights=None,
+                                   robust_scale_m: float | None = None,
+                                   progress=None) -> WristFitReport:
+    """Levenberg-Marquardt on the consequents of ``model`` (in place) for the wrist objective
+    of the module docstring; MF centres fixed. ``x`` (N, 3) wrist targets [m], ``q_star``
+    (N, 4) the rule's joints [rad], ``anchor_weights`` (N, 4) or (4,) lambda [m^2/rad^2],
+    ``sample_weights`` (N,) optional multipliers of each sample's wrist term.
+
+    ``robust_scale_m`` (optional, ``c``): before each step the wrist term of sample ``n`` is
+    reweighted by ``1 / (1 + (e_n / c)^2)`` from its current error ``e_n`` (iteratively
+    reweighted least squares of the Cauchy loss, Holland & Welsch 1977): the few samples the
+    model cannot fit (across the rule's jumps between mirror solutions, errors ~100 mm) stop
+    dominating the squared error, and the fit goes to the tail that it can bring under 5 mm.
+    ``progress(step, report)`` after each step. Returns the report."""
+    x, q_star = np.asarray(x, float), np.asarray(q_star, float)
+    p = model.params
+    n_out = p.n_outputs
+    if x.ndim != 2 or x.shape[1] != p.n_inputs or not np.all(np.isfinite(x)):
+        raise AnfisInputError("x", f"expected finite (N, {p.n_inputs}), got {x.shape}")
+    if q_star.shape != (len(x), n_out) or not np.all(np.isfinite(q_star)):
+        raise AnfisInputError("q_star", f"expected finite ({len(x)}, {n_out}), got {q_star.shape}")
+    anchor = np.broadcast_to(np.asarray(anchor_weights, float), q_star.shape)
+    base_sw = np.ones(len(x)) if sample_weights is None else np.asarray(sample_weights, float)
+    if base_sw.shape != (len(x),) or np.any(base_sw < 0) or np.any(anchor < 0):
+        raise AnfisInputError("sample_weights", f"need (N,) >= 0 and anchor weights >= 0, got {base_sw.shape}")
+    lower, upper = np.asarray(lower_rad, float), np.asarray(upper_rad, float)
+    t0 = time.perf_counter()
+    design = _CellDesign(x, p.centres, p.anchors)
+    order = design.order
+    x, q_star, anchor, base_sw = x[order], q_star[order], anchor[order], base_sw[order]
+    theta = p.consequents.reshape(-1, n_out).copy()
+    n_params = len(theta)
+    eye = np.eye(n_out)
+
+    def state(th):
+        q_raw = design.predict(th)
+        err = np.linalg.norm(wrist_fk(np.clip(q_raw, lower, upper)) - x, axis=1)
+        return q_raw, err
+
+    def energy(q_raw, err, sw):
+        return float(np.sum(sw * err ** 2) + np.sum(anchor * (q_raw - q_star) ** 2))
+
+    q_raw, err = state(theta)
+    sw, mu = base_sw, float(damping)
+    report = WristFitReport()
+
+    def record(accepted):
+        report.wrist_rmse_mm.append(1e3 * float(np.sqrt(np.mean(err ** 2))))
+        report.wrist_p99_mm.append(1e3 * float(np.percentile(err, 99)))
+        report.objective.append(energy(q_raw, err, sw))
+        report.damping.append(mu)
+        report.accepted.append(bool(accepted))
+        if progress is not None:
+            progress(len(report.accepted) - 1, report)
+
+    record(True)
+    for _ in range(steps):
+        if robust_scale_m is not None:
+            sw = base_sw / (1.0 + (err / robust_scale_m) ** 2)
+        free = (q_raw > lower) & (q_raw < upper)        # clip has no derivative beyond a limit
+        wrist, jac = wrist_jacobian(wrist_fk, np.clip(q_raw, lower, upper))
+        jac = jac * free[:, None, :] * np.sqrt(sw)[:, None, None]
+        r = (x - wrist) * np.sqrt(sw)[:, None]
+        jtj = np.einsum("nim,nik->nmk", jac, jac)
+        m_mat = jtj + (anchor + mu)[:, :, None] * eye
+        b_vec = (np.einsum("nim,ni->nm", jac, r) + np.einsum("nmk,nk->nm", jtj, q_raw)
+                 + anchor * q_star + mu * q_raw)
+        del jac, r, wrist
+        gram, rhs = design.normal_equations(m_mat, b_vec)
+        del m_mat, b_vec, jtj
+        candidate = _solve(gram, rhs, design.columns, n_params, ridge)
+        del gram, rhs
+        q_new, err_new = state(candidate)
+        accepted = energy(q_new, err_new, sw) < energy(q_raw, err, sw)
+        if accepted:
+            theta, q_raw, err = candidate, q_new, err_new
+            mu = max(mu / 3.0, 1e-12)
+        else:
+            mu *= 10.0
+        record(accepted)
+    p.consequents = theta.reshape(p.consequents.shape)
+    report.seconds = time.perf_counter() - t0
+    return report
