@@ -5,12 +5,22 @@ family of solutions. ElbowYaw parameterises it: for a fixed ElbowYaw ``e`` the o
 joints follow in closed form (below). The rule, applied to every training sample:
 
     **ElbowYaw is the value closest to** ``preferred_elbow_yaw_rad`` (default 0) **for which
-    the whole solution stays within NAO's joint limits.**
+    the whole solution stays within NAO's joint limits:**
 
-At 0 the forearm bends in the upper arm's ShoulderRoll plane; that covers about 87 % of the
-reachable targets, and the rest moves ElbowYaw no further than it must. Found by a grid over
-ElbowYaw for the targets where the preferred value is infeasible, then finer grids to the edge
-of the feasible interval.
+    ``e*(x) = argmin_{e in F(x)} |e - e_pref|``,  ``F(x) = {e : q(x, e) exists, lower <= q(x, e) <= upper}``,
+    ``q*(x) = q(x, e*(x))``
+
+with ``q(x, e)`` the closed form below. At 0 the forearm bends in the upper arm's ShoulderRoll
+plane; that covers about 87 % of the reachable targets, and the rest moves ElbowYaw no further
+than it must. Found by a grid over ElbowYaw for the targets where the preferred value is
+infeasible, then finer grids to the edge of the feasible interval.
+
+Where 0 is infeasible the hole in ``F(x)`` is symmetric (``e`` and ``-e`` give the same
+ElbowRoll and ShoulderRoll, mirror ShoulderPitch), so the rule ties between mirror members and
+jumps where a ShoulderPitch limit removes one of them: no choice of member is continuous over
+the whole workspace. The ANFIS training therefore uses ``q*`` as the target of hybrid learning
+and as a weak anchor only, and then fits the wrist error itself
+(:mod:`nao_imitation_ik.wrist_space_fit`), free to move along the family.
 
 Closed form for a fixed ElbowYaw (chain Y, Z, X, Z axes as read from the model; ``s`` the
 shoulder, ``o`` the shoulder->elbow offset in the ShoulderRoll frame, ``L`` the forearm
