@@ -100,3 +100,6 @@ def test_bad_inputs_name_the_argument():
     with pytest.raises(AnfisInputError, match="sample_weights"):
         fit_consequents_in_wrist_space(model, x, np.zeros((10, 4)), lambda q: q[:, :3], -np.ones(4), np.ones(4),
                                        1e-6, sample_weights=-np.ones(10))
+    with pytest.raises(AnfisInputError, match="anchor_weights"):
+        fit_consequents_in_wrist_space(model, x, np.zeros((10, 4)), lambda q: q[:, :3], -np.ones(4), np.ones(4),
+                                       -1.0)

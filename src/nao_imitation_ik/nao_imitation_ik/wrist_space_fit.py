@@ -2,28 +2,29 @@
 
 Hybrid learning (Jang 1993) fits each joint output to the redundancy rule's joint angles. But
 the IK is judged by the wrist: ``|FK(clip(ANFIS(x))) - x|``. Where the rule's joints vary
-fast (the 13 % of the workspace where ElbowYaw cannot be 0, and near the ShoulderPitch
-singularity where the wrist lies on the pitch axis) a joint-space fit spends its error in
-directions that move the wrist. This stage keeps the MFs of hybrid learning and re-solves the
+fast or jumps (the 13 % of the workspace where ElbowYaw cannot be 0: the rule ties between
+mirror members there, see :mod:`nao_imitation_ik.arm_redundancy`) a joint-space fit spends
+its error in directions that move the wrist. This stage keeps the MFs of hybrid learning and re-solves the
 consequents ``Theta`` (P x M, P = 729 x 4) by Gauss-Newton / Levenberg-Marquardt on
 
-.. math:: E(\\Theta) = \\sum_n |FK(clip(\\hat q_n)) - x_n|^2
+.. math:: E(\\Theta) = \\sum_n s_n |FK(clip(\\hat q_n)) - x_n|^2
           + \\sum_n \\sum_m \\lambda_{nm} (\\hat q_{nm} - q^*_{nm})^2,
    \\qquad \\hat q_n = \\Theta^T \\phi_n
 
 (``phi_n`` the normalised firing strengths times ``[x - a_r, 1]``, the rows of the usual LS
-design; ``q*`` the rule's joints; ``lambda`` a small joint-space anchor that fixes the
-directions the wrist does not see: along the solution family, and joints clipped at a limit).
+design; ``s_n`` sample weights, optionally reweighted (``robust_scale_m``); ``q*`` the rule's
+joints; ``lambda`` a small joint-space anchor that fixes the directions the wrist does not
+see: along the solution family, and joints clipped at a limit).
 Linearising FK at the current estimate ``q0`` (Jacobian ``J_n``, zero columns for clipped
 joints: clip has no derivative there, which also lets an estimate beyond a limit that the
 rule's joint sits on stay there at no cost) gives one linear least-squares problem per step:
 
-.. math:: \\sum_n |J_n (\\hat q_n - q_{0n}) - r_n|^2 + \\sum_m \\lambda_{nm} (\\hat q_{nm} - q^*_{nm})^2
+.. math:: \\sum_n s_n |J_n (\\hat q_n - q_{0n}) - r_n|^2 + \\sum_m \\lambda_{nm} (\\hat q_{nm} - q^*_{nm})^2
           + \\mu |\\hat q_n - q_{0n}|^2,\\quad r_n = x_n - FK(clip(q_{0n}))
 
 with normal equations ``sum_n (M_n kron phi_n phi_n^T) vec(Theta) = sum_n b_n kron phi_n``,
-``M_n = J_n^T J_n + diag(lambda_n) + mu I``, ``b_n = J_n^T (r_n + J_n q_0n) + lambda_n q*_n +
-mu q_0n``. The 4 outputs are now coupled (11,664 unknowns per arm); as in :mod:`anfis`, each
+``M_n = s_n J_n^T J_n + diag(lambda_n) + mu I``, ``b_n = s_n J_n^T (r_n + J_n q_0n) +
+lambda_n q*_n + mu q_0n``. The 4 outputs are now coupled (11,664 unknowns per arm); as in :mod:`anfis`, each
 sample fires one grid cell's 8 rules, so the normal equations are accumulated per cell as
 dense (4 x 32)^2 blocks and solved by sparse LU. ``mu`` is the Levenberg-Marquardt damping
 (Marquardt 1963): a step that raises ``E`` is refused and ``mu`` multiplied by 10; an
@@ -152,6 +153,58 @@ def _solve(gram, rhs, cols, n_params, ridge):
     return theta.reshape(n_out, n_params).T                                        # (P, M)
 
 
+class _WristProblem:
+    """The samples (sorted by cell), their design and the wrist objective's pieces."""
+
+    def __init__(self, model: Anfis, x, q_star, wrist_fk, lower_rad, upper_rad, anchor, sample_weights):
+        p = model.params
+        self.design = _CellDesign(x, p.centres, p.anchors)
+        order = self.design.order
+        self.x, self.q_star, self.anchor = x[order], q_star[order], anchor[order]
+        self.base_weights = sample_weights[order]
+        self.wrist_fk = wrist_fk
+        self.lower, self.upper = np.asarray(lower_rad, float), np.asarray(upper_rad, float)
+
+    def state(self, theta):
+        """Unclipped outputs (N, M) and wrist errors (N,) [m] of consequents ``theta`` (P, M)."""
+        q_raw = self.design.predict(theta)
+        return q_raw, np.linalg.norm(self.wrist_fk(np.clip(q_raw, self.lower, self.upper)) - self.x, axis=1)
+
+    def energy(self, q_raw, err, weights) -> float:
+        """E = sum_n s_n e_n^2 + sum_nm lambda_nm (q_nm - q*_nm)^2."""
+        return float(np.sum(weights * err ** 2) + np.sum(self.anchor * (q_raw - self.q_star) ** 2))
+
+    def linearised(self, q_raw, weights, mu):
+        """Per-sample M_n (N, M, M) and b_n (N, M) of the linearised step (module docstring)."""
+        free = (q_raw > self.lower) & (q_raw < self.upper)   # clip has no derivative beyond a limit
+        wrist, jac = wrist_jacobian(self.wrist_fk, np.clip(q_raw, self.lower, self.upper))
+        root = np.sqrt(weights)
+        jac = jac * free[:, None, :] * root[:, None, None]
+        r = (self.x - wrist) * root[:, None]
+        jtj = np.einsum("nim,nik->nmk", jac, jac)
+        m_mat = jtj + (self.anchor + mu)[:, :, None] * np.eye(q_raw.shape[1])
+        b_vec = (np.einsum("nim,ni->nm", jac, r) + np.einsum("nmk,nk->nm", jtj, q_raw)
+                 + self.anchor * self.q_star + mu * q_raw)
+        return m_mat, b_vec
+
+
+def _checked(model: Anfis, x, q_star, anchor_weights, sample_weights):
+    """Inputs as float arrays, or :class:`AnfisInputError` naming the one at fault."""
+    p = model.params
+    x, q_star = np.asarray(x, float), np.asarray(q_star, float)
+    if x.ndim != 2 or x.shape[1] != p.n_inputs or not np.all(np.isfinite(x)):
+        raise AnfisInputError("x", f"expected finite (N, {p.n_inputs}), got {x.shape}")
+    if q_star.shape != (len(x), p.n_outputs) or not np.all(np.isfinite(q_star)):
+        raise AnfisInputError("q_star", f"expected finite ({len(x)}, {p.n_outputs}), got {q_star.shape}")
+    anchor = np.broadcast_to(np.asarray(anchor_weights, float), q_star.shape)
+    if not np.all(np.isfinite(anchor)) or np.any(anchor < 0):
+        raise AnfisInputError("anchor_weights", "need finite values >= 0")
+    weights = np.ones(len(x)) if sample_weights is None else np.asarray(sample_weights, float)
+    if weights.shape != (len(x),) or not np.all(np.isfinite(weights)) or np.any(weights < 0):
+        raise AnfisInputError("sample_weights", f"need finite, >= 0, shape ({len(x)},), got {weights.shape}")
+    return x, q_star, anchor, weights
+
+
 def fit_consequents_in_wrist_space(model: Anfis, x, q_star, wrist_fk, lower_rad, upper_rad,
                                    anchor_weights, steps: int = 5, damping: float = 1e-4,
                                    ridge: float = 1e-9, sample_weights=None,
@@ -159,8 +212,10 @@ def fit_consequents_in_wrist_space(model: Anfis, x, q_star, wrist_fk, lower_rad,
                                    progress=None) -> WristFitReport:
     """Levenberg-Marquardt on the consequents of ``model`` (in place) for the wrist objective
     of the module docstring; MF centres fixed. ``x`` (N, 3) wrist targets [m], ``q_star``
-    (N, 4) the rule's joints [rad], ``anchor_weights`` (N, 4) or (4,) lambda [m^2/rad^2],
-    ``sample_weights`` (N,) optional multipliers of each sample's wrist term.
+    (N, 4) the rule's joints [rad], ``wrist_fk`` vectorised FK ((N, 4) -> (N, 3) [m]),
+    ``anchor_weights`` (N, 4) or (4,) or scalar lambda [m^2/rad^2], ``sample_weights`` (N,)
+    optional multipliers of each sample's wrist term, ``damping`` the initial mu, ``ridge``
+    relative to the mean diagonal of the normal equations.
 
     ``robust_scale_m`` (optional, ``c``): before each step the wrist term of sample ``n`` is
     reweighted by ``1 / (1 + (e_n / c)^2)`` from its current error ``e_n`` (iteratively
@@ -168,72 +223,38 @@ def fit_consequents_in_wrist_space(model: Anfis, x, q_star, wrist_fk, lower_rad,
     model cannot fit (across the rule's jumps between mirror solutions, errors ~100 mm) stop
     dominating the squared error, and the fit goes to the tail that it can bring under 5 mm.
     ``progress(step, report)`` after each step. Returns the report."""
-    x, q_star = np.asarray(x, float), np.asarray(q_star, float)
-    p = model.params
-    n_out = p.n_outputs
-    if x.ndim != 2 or x.shape[1] != p.n_inputs or not np.all(np.isfinite(x)):
-        raise AnfisInputError("x", f"expected finite (N, {p.n_inputs}), got {x.shape}")
-    if q_star.shape != (len(x), n_out) or not np.all(np.isfinite(q_star)):
-        raise AnfisInputError("q_star", f"expected finite ({len(x)}, {n_out}), got {q_star.shape}")
-    anchor = np.broadcast_to(np.asarray(anchor_weights, float), q_star.shape)
-    base_sw = np.ones(len(x)) if sample_weights is None else np.asarray(sample_weights, float)
-    if base_sw.shape != (len(x),) or np.any(base_sw < 0) or np.any(anchor < 0):
-        raise AnfisInputError("sample_weights", f"need (N,) >= 0 and anchor weights >= 0, got {base_sw.shape}")
-    lower, upper = np.asarray(lower_rad, float), np.asarray(upper_rad, float)
     t0 = time.perf_counter()
-    design = _CellDesign(x, p.centres, p.anchors)
-    order = design.order
-    x, q_star, anchor, base_sw = x[order], q_star[order], anchor[order], base_sw[order]
-    theta = p.consequents.reshape(-1, n_out).copy()
-    n_params = len(theta)
-    eye = np.eye(n_out)
-
-    def state(th):
-        q_raw = design.predict(th)
-        err = np.linalg.norm(wrist_fk(np.clip(q_raw, lower, upper)) - x, axis=1)
-        return q_raw, err
-
-    def energy(q_raw, err, sw):
-        return float(np.sum(sw * err ** 2) + np.sum(anchor * (q_raw - q_star) ** 2))
-
-    q_raw, err = state(theta)
-    sw, mu = base_sw, float(damping)
+    x, q_star, anchor, weights = _checked(model, x, q_star, anchor_weights, sample_weights)
+    problem = _WristProblem(model, x, q_star, wrist_fk, lower_rad, upper_rad, anchor, weights)
+    p = model.params
+    theta = p.consequents.reshape(-1, p.n_outputs).copy()
+    q_raw, err = problem.state(theta)
+    sw, mu = problem.base_weights, float(damping)
     report = WristFitReport()
-
-    def record(accepted):
-        report.wrist_rmse_mm.append(1e3 * float(np.sqrt(np.mean(err ** 2))))
-        report.wrist_p99_mm.append(1e3 * float(np.percentile(err, 99)))
-        report.objective.append(energy(q_raw, err, sw))
-        report.damping.append(mu)
-        report.accepted.append(bool(accepted))
-        if progress is not None:
-            progress(len(report.accepted) - 1, report)
-
-    record(True)
+    _record(report, problem, q_raw, err, sw, mu, True, progress)
     for _ in range(steps):
         if robust_scale_m is not None:
-            sw = base_sw / (1.0 + (err / robust_scale_m) ** 2)
-        free = (q_raw > lower) & (q_raw < upper)        # clip has no derivative beyond a limit
-        wrist, jac = wrist_jacobian(wrist_fk, np.clip(q_raw, lower, upper))
-        jac = jac * free[:, None, :] * np.sqrt(sw)[:, None, None]
-        r = (x - wrist) * np.sqrt(sw)[:, None]
-        jtj = np.einsum("nim,nik->nmk", jac, jac)
-        m_mat = jtj + (anchor + mu)[:, :, None] * eye
-        b_vec = (np.einsum("nim,ni->nm", jac, r) + np.einsum("nmk,nk->nm", jtj, q_raw)
-                 + anchor * q_star + mu * q_raw)
-        del jac, r, wrist
-        gram, rhs = design.normal_equations(m_mat, b_vec)
-        del m_mat, b_vec, jtj
-        candidate = _solve(gram, rhs, design.columns, n_params, ridge)
+            sw = problem.base_weights / (1.0 + (err / robust_scale_m) ** 2)
+        gram, rhs = problem.design.normal_equations(*problem.linearised(q_raw, sw, mu))
+        candidate = _solve(gram, rhs, problem.design.columns, len(theta), ridge)
         del gram, rhs
-        q_new, err_new = state(candidate)
-        accepted = energy(q_new, err_new, sw) < energy(q_raw, err, sw)
+        q_new, err_new = problem.state(candidate)
+        accepted = problem.energy(q_new, err_new, sw) < problem.energy(q_raw, err, sw)
         if accepted:
-            theta, q_raw, err = candidate, q_new, err_new
-            mu = max(mu / 3.0, 1e-12)
+            theta, q_raw, err, mu = candidate, q_new, err_new, max(mu / 3.0, 1e-12)
         else:
             mu *= 10.0
-        record(accepted)
+        _record(report, problem, q_raw, err, sw, mu, accepted, progress)
     p.consequents = theta.reshape(p.consequents.shape)
     report.seconds = time.perf_counter() - t0
     return report
+
+
+def _record(report: WristFitReport, problem: _WristProblem, q_raw, err, weights, mu, accepted, progress):
+    report.wrist_rmse_mm.append(1e3 * float(np.sqrt(np.mean(err ** 2))))
+    report.wrist_p99_mm.append(1e3 * float(np.percentile(err, 99)))
+    report.objective.append(problem.energy(q_raw, err, weights))
+    report.damping.append(mu)
+    report.accepted.append(bool(accepted))
+    if progress is not None:
+        progress(len(report.accepted) - 1, report)
