@@ -35,7 +35,6 @@ def test_scalar_chain_and_closed_form_jacobians_match_the_model(solvers, side):
     wrist = np.array([scalar.wrist(r) for r in q])
     np.testing.assert_allclose(wrist, arm.wrist_in_torso(q), atol=1e-12)
     np.testing.assert_allclose([scalar.elbow(r) for r in q], arm.elbow_in_torso(q), atol=1e-12)
-    np.testing.assert_allclose(scalar.wrists(q), wrist, atol=1e-12)
     np.testing.assert_allclose(scalar.elbows(q), arm.elbow_in_torso(q), atol=1e-12)
     jac = np.array([np.transpose(scalar.wrist_and_jacobian(r)[1]) for r in q])     # (N, 3, 4)
     np.testing.assert_allclose(jac, arm.wrist_jacobians(q), atol=1e-12)

@@ -91,8 +91,13 @@ class ScalarArm:
         d_pitch = (-sinp * vx + cp * uz, 0.0, -cp * vx - sinp * uz)            # dR_y/dq0 R_z u
         a, b = -sinr * ux - cr * uy, cr * ux - sinr * uy                        # dR_z/dq1 u (x, y)
         d_roll = (cp * a, b, -sinp * a)
-        d_yaw = self._rotate(cp, sinp, cr, sinr, (0.0, -length * se * sg, length * ce * sg))
-        d_elbow_roll = self._rotate(cp, sinp, cr, sinr, (-length * sg, length * ce * cg, length * se * cg))
+        # R_y R_z du/dq2 with du/dq2 = L (0, -se sg, ce sg), and du/dq3 = L (-sg, ce cg, se cg)
+        ay, az = -length * se * sg, length * ce * sg
+        bx, by, bz = -length * sg, length * ce * cg, length * se * cg
+        vx = -(sinr * ay)
+        d_yaw = (cp * vx + sinp * az, cr * ay, -sinp * vx + cp * az)
+        wx = cr * bx - sinr * by
+        d_elbow_roll = (cp * wx + sinp * bz, sinr * bx + cr * by, -sinp * wx + cp * bz)
         return wrist, (d_pitch, d_roll, d_yaw, d_elbow_roll)
 
     def elbow_and_jacobian(self, q):
@@ -111,15 +116,6 @@ class ScalarArm:
         (ox, oy, oz), s = self.offset, self.shoulder
         vx = cr * ox - sinr * oy
         return np.stack([s[0] + cp * vx + sinp * oz, s[1] + sinr * ox + cr * oy, s[2] - sinp * vx + cp * oz], 1)
-
-    def wrists(self, q: np.ndarray) -> np.ndarray:
-        """Wrists in torso (K, 3) of configurations (K, 4)."""
-        sp, sr, ey, er = q.T
-        o, length, s = self.offset, self.forearm_m, self.shoulder
-        ux, uy, uz = o[0] + length * np.cos(er), o[1] + length * np.cos(ey) * np.sin(er), o[2] + length * np.sin(ey) * np.sin(er)
-        cp, sinp, cr, sinr = np.cos(sp), np.sin(sp), np.cos(sr), np.sin(sr)
-        vx = cr * ux - sinr * uy
-        return np.stack([s[0] + cp * vx + sinp * uz, s[1] + sinr * ux + cr * uy, s[2] - sinp * vx + cp * uz], 1)
 
     # -- the solution family ---------------------------------------------------------------
     def member(self, wrist, elbow_yaw_rad: float):

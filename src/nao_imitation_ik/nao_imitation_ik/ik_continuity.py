@@ -47,12 +47,14 @@ __all__ = ["continuous_solve", "solve_sequence", "CONTINUITY_WEIGHT_M2_PER_RAD2"
            "YAW_WINDOW_RAD", "RECHECK_ELBOW_M", "WRIST_WEIGHT", "smooth_sequence", "SMOOTHING_WEIGHT_M2_PER_RAD2"]
 
 CONTINUITY_WEIGHT_M2_PER_RAD2 = 1e-3
-STRAIGHT_ELBOW_RAD = np.radians(12.0)
-YAW_WINDOW_RAD = np.radians(6.0)
+STRAIGHT_ELBOW_RAD = math.radians(12.0)
+YAW_WINDOW_RAD = math.radians(6.0)
 YAW_GRID = 13
 RECHECK_ELBOW_M = 0.05
 WRIST_WEIGHT = 100.0
-_YAW_OFFSETS = np.linspace(-YAW_WINDOW_RAD, YAW_WINDOW_RAD, YAW_GRID)
+# Python floats: the per-message path compares and adds them one at a time
+_YAW_OFFSETS = np.linspace(-YAW_WINDOW_RAD, YAW_WINDOW_RAD, YAW_GRID).tolist()
+_YAW_STEP = _YAW_OFFSETS[1] - _YAW_OFFSETS[0]
 
 # The causal rule runs once per message in the node, on one target: it uses the scalar kernels
 # (arm_scalar.ScalarArm, ik_solver.dls_refine_one) and numpy only over its ElbowYaw grids, so
@@ -99,8 +101,7 @@ def _best_yaw_member(arm, wrist, elbow, q_prev, weight):
 
     One member at a time in scalar math (13 of them: cheaper than numpy calls on 13-element
     arrays); the members reach the wrist exactly, so J's wrist term (< 1e-26) is left out."""
-    step = float(_YAW_OFFSETS[1] - _YAW_OFFSETS[0])
-    yaws = [q_prev[2] + float(v) for v in _YAW_OFFSETS]
+    yaws = [q_prev[2] + v for v in _YAW_OFFSETS]
     members = [arm.member(wrist, yaw) for yaw in yaws]
     cost = [_member_cost(arm, q, elbow, q_prev, weight) if ok else math.inf for q, ok in members]
     j = min(range(len(cost)), key=cost.__getitem__)         # the first minimum, as argmin
@@ -111,7 +112,7 @@ def _best_yaw_member(arm, wrist, elbow, q_prev, weight):
         c0, c1, c2 = cost[j - 1:j + 2]
         curvature = c0 - 2.0 * c1 + c2
         if curvature > 0:
-            q_v, ok_v = arm.member(wrist, yaws[j] + 0.5 * (c0 - c2) / curvature * step)
+            q_v, ok_v = arm.member(wrist, yaws[j] + 0.5 * (c0 - c2) / curvature * _YAW_STEP)
             if ok_v and _member_cost(arm, q_v, elbow, q_prev, weight) < c1:
                 best = q_v
     return best

@@ -208,12 +208,16 @@ def _projected_step_one(arm, q, err, jac, lam, elbow_target, elbow_gain, elbow_d
     3 floats. The elbow task, where given: ``(I - J_f^+ J_f) dq_e`` with
     ``dq_e = -gain J_e^+ (p_e - p*_e)``; only the shoulder joints move the elbow, so ``J_e`` has
     two non-zero columns."""
+    lower, upper = arm.lower_rad, arm.upper_rad
+    if elbow_target is None:                   # the common case first: every joint free, no block
+        dq = _transpose_times(jac, _ALL_FREE, _cholesky_solve(_gram_cholesky(jac, _ALL_FREE, lam * lam), err))
+        if all(lower[j] <= q[j] + dq[j] <= upper[j] for j in range(4)):
+            return dq
     free = [True] * 4
     if elbow_target is not None:
         p_e, jac_e = arm.elbow_and_jacobian(q)
         elbow_err = (p_e[0] - elbow_target[0], p_e[1] - elbow_target[1], p_e[2] - elbow_target[2])
         jac_e, mu2 = jac_e[:2], elbow_damping * elbow_damping
-    lower, upper = arm.lower_rad, arm.upper_rad
     for _pass in range(2):
         factor = _gram_cholesky(jac, free, lam * lam)
         dq = _transpose_times(jac, free, _cholesky_solve(factor, err))
@@ -230,6 +234,9 @@ def _projected_step_one(arm, q, err, jac, lam, elbow_target, elbow_gain, elbow_d
         for j in blocked:
             free[j] = False
     return dq
+
+
+_ALL_FREE = (True, True, True, True)
 
 
 def _transpose_times(columns, free, y) -> list:
