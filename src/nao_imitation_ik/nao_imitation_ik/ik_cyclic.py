@@ -27,13 +27,15 @@ arbitrarily in the unobservable stretches.
 Matching frames across cycles: the period T is the lag of the highest peak of the wrist/elbow
 targets' autocorrelation (``scipy.signal.correlate``, ``find_peaks``); frame t's match one cycle
 later is the frame within T +- ``MATCH_WINDOW`` T whose wrist and elbow targets (and their
-rates, which tell the outward and the return pass apart) are nearest to t's, chained from cycle to cycle (so a slow tempo drift is followed). A recording without a
-clear period (peak < ``MIN_PERIODICITY``) or shorter than 2 periods is returned unchanged.
+rates, which tell the outward and the return pass apart) are nearest to t's, chained from cycle
+to cycle (so a slow tempo drift is followed). A recording without a clear period (peak <
+``MIN_PERIODICITY``) or shorter than 2 periods is returned unchanged.
 
 The dynamic programme is our own small Viterbi over an ElbowYaw grid (121 values over the range,
-then +-3 deg at 0.5 deg, +-0.5 deg at 0.1 deg): the unary term changes, and the transition term
-is the one of ``smooth_sequence``; the reference is smoothed by a moving mean over
-``REFERENCE_SMOOTHING`` periods (a median of a few values jumps where the matched cycles swap) (``SMOOTHING_WEIGHT_M2_PER_RAD2``). The weights are
+then +-3 deg at 0.5 deg, +-0.5 deg at 0.1 deg), written here because the unary term differs
+from ``smooth_sequence``'s; the transition term is the same (``SMOOTHING_WEIGHT_M2_PER_RAD2``).
+The reference is smoothed by a moving mean over ``REFERENCE_SMOOTHING`` periods (a median of a
+few values jumps where the matched cycles swap). The weights are
 engineering choices of ours (no source). Frames where no grid member is feasible keep the first
 path's solution.
 """
