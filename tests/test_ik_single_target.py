@@ -35,7 +35,6 @@ def test_scalar_chain_and_closed_form_jacobians_match_the_model(solvers, side):
     wrist = np.array([scalar.wrist(r) for r in q])
     np.testing.assert_allclose(wrist, arm.wrist_in_torso(q), atol=1e-12)
     np.testing.assert_allclose([scalar.elbow(r) for r in q], arm.elbow_in_torso(q), atol=1e-12)
-    np.testing.assert_allclose(scalar.elbows(q), arm.elbow_in_torso(q), atol=1e-12)
     jac = np.array([np.transpose(scalar.wrist_and_jacobian(r)[1]) for r in q])     # (N, 3, 4)
     np.testing.assert_allclose(jac, arm.wrist_jacobians(q), atol=1e-12)
     np.testing.assert_allclose([scalar.wrist_and_jacobian(r)[0] for r in q], wrist, atol=0)
@@ -58,7 +57,8 @@ def test_family_members_match_the_batched_closed_form(solvers, side):
     np.testing.assert_allclose(np.array([p[0] for p in pairs])[ok], q_batch[ok], atol=1e-12)
     grid = np.linspace(geom.lower_rad[2], geom.upper_rad[2], 33)
     for t in targets[::37]:
-        q_grid, ok_grid = scalar.members(t, grid)
+        members = [scalar.member(t, yaw) for yaw in grid]
+        q_grid, ok_grid = np.array([m[0] for m in members]), np.array([m[1] for m in members])
         q_ref, ok_ref = solve_with_elbow_yaw(geom, np.repeat(t[None], len(grid), 0), grid)
         np.testing.assert_array_equal(ok_grid, ok_ref)
         np.testing.assert_allclose(q_grid[ok_grid], q_ref[ok_ref], atol=1e-12)

@@ -4,9 +4,10 @@ The node solves one wrist target per message. numpy spends 1-5 us of call overhe
 operation on a 1-row array, and the batched kernels (:mod:`nao_imitation_ik.arm_redundancy`,
 :func:`nao_imitation_ik.ik_solver.dls_refine`) use about a hundred of them per damped step, so
 a single target cost 0.1 ms per closed-form call and 0.25 ms per step. The same formulas on
-Python floats (``math``) cost a few microseconds, which is why these kernels exist; where one
-target meets a grid of ElbowYaw values, the same formula runs on numpy arrays over the grid
-(one call instead of one per value). Tests check every function against the batched one.
+Python floats (``math``) cost a few microseconds, which is why these kernels exist; even the
+ElbowYaw grids of one target (13-33 values) cost less one member at a time than as numpy calls
+(the more so with the cold caches a node meets on each message). Tests check every function
+against the batched one.
 
 Chain (the closed form of :mod:`~nao_imitation_ik.arm_redundancy`, torso frame [m]; ``s`` the
 shoulder, ``o`` the shoulder->elbow offset in the ShoulderRoll frame, ``L`` the forearm):
@@ -51,9 +52,8 @@ class ScalarArm:
         self.roll_sign = float(geometry.roll_sign)
         o = self.offset
         self._offset_sq = o[0] * o[0] + o[1] * o[1] + o[2] * o[2]
-        self._lower_tol = np.asarray(self.lower_rad) - LIMIT_TOLERANCE_RAD
-        self._upper_tol = np.asarray(self.upper_rad) + LIMIT_TOLERANCE_RAD
-        self._lower_tol_t, self._upper_tol_t = tuple(self._lower_tol.tolist()), tuple(self._upper_tol.tolist())
+        self._lower_tol_t = tuple(v - LIMIT_TOLERANCE_RAD for v in self.lower_rad)
+        self._upper_tol_t = tuple(v + LIMIT_TOLERANCE_RAD for v in self.upper_rad)
 
     # -- forward kinematics ---------------------------------------------------------------
     def _rotate(self, cp, sp, cr, sr, u):
@@ -110,20 +110,13 @@ class ScalarArm:
         zero = (0.0, 0.0, 0.0)
         return elbow, ((-sinp * vx + cp * oz, 0.0, -cp * vx - sinp * oz), (cp * a, b, -sinp * a), zero, zero)
 
-    def elbows(self, q: np.ndarray) -> np.ndarray:
-        """Elbows in torso (K, 3) of configurations (K, 4) (one target's grid of family members)."""
-        cp, sinp, cr, sinr = np.cos(q[:, 0]), np.sin(q[:, 0]), np.cos(q[:, 1]), np.sin(q[:, 1])
-        (ox, oy, oz), s = self.offset, self.shoulder
-        vx = cr * ox - sinr * oy
-        return np.stack([s[0] + cp * vx + sinp * oz, s[1] + sinr * ox + cr * oy, s[2] - sinp * vx + cp * oz], 1)
-
     # -- the solution family ---------------------------------------------------------------
     def member(self, wrist, elbow_yaw_rad: float):
         """(q (4 floats), ok): the family member reaching ``wrist`` with this ElbowYaw; ``ok``
         False (and q NaN) where it does not exist or leaves the joint limits (within 1e-9 rad).
 
-        :meth:`_member`'s formula on floats, written out with early exits: this is the inner
-        loop of every ElbowYaw grid of the node's path (tested against the batched form)."""
+        The closed form of :func:`arm_redundancy.solve_with_elbow_yaw` (module docstring there)
+        with early exits: the inner loop of every ElbowYaw grid of the node's path."""
         ey = float(elbow_yaw_rad)
         lo, hi = self._lower_tol_t, self._upper_tol_t
         if not lo[2] <= ey <= hi[2]:
@@ -149,25 +142,6 @@ class ScalarArm:
         if lo[0] <= sp <= hi[0] and lo[1] <= sr <= hi[1]:
             return (sp, sr, ey, er), True
         return _NO_MEMBER
-
-    def members(self, wrist, elbow_yaws_rad: np.ndarray):
-        """(q (K, 4), ok (K,)): the family members for a grid of K ElbowYaw values (the formula of
-        :meth:`member` on arrays: one numpy call per operation for the whole grid)."""
-        ey = np.asarray(elbow_yaws_rad, float)
-        s, o, length = self.shoulder, self.offset, self.forearm_m
-        dx, dy, dz = wrist[0] - s[0], wrist[1] - s[1], wrist[2] - s[2]
-        r2 = dx * dx + dy * dy + dz * dz
-        cos_ey = np.cos(ey)
-        ratio = (r2 - self._offset_sq - length ** 2) / (2.0 * length) / np.hypot(o[0], o[1] * cos_ey)
-        er = np.arctan2(o[1] * cos_ey, o[0]) + self.roll_sign * np.arccos(np.clip(ratio, -1.0, 1.0))
-        sin_er = np.sin(er)
-        ux, uy, uz = o[0] + length * np.cos(er), o[1] + length * cos_ey * sin_er, o[2] + length * np.sin(ey) * sin_er
-        vx2 = r2 - dy * dy - uz * uz
-        vx = np.sqrt(np.maximum(vx2, 0.0))
-        q = np.stack([_wrap(math.atan2(-dz, dx) - np.arctan2(-uz, vx)), _wrap(np.arctan2(dy, vx) - np.arctan2(uy, ux)),
-                      ey, er], axis=1)
-        ok = (np.abs(ratio) <= 1.0) & (vx2 >= 0.0)
-        return q, ok & np.all((q >= self._lower_tol) & (q <= self._upper_tol), axis=1)
 
     def nearest_feasible_yaw(self, wrist, preferred_rad: float, n_grid: int, n_refine: int):
         """(q (4 floats), found): the family member whose ElbowYaw is the feasible value nearest

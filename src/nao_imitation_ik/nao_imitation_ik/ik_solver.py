@@ -33,6 +33,7 @@ The output always lies within the joint limits.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -274,6 +275,12 @@ def _cholesky_solve(factor, b) -> tuple:
     return (y0 - l10 * x1 - l20 * x2) / l00, x1, x2
 
 
+@functools.lru_cache(maxsize=8)
+def _yaw_grid(arm: ScalarArm, n_yaw: int) -> tuple:
+    """ElbowYaw values (floats) of the elbow-guided start's grid over the joint's range."""
+    return tuple(np.linspace(arm.lower_rad[2], arm.upper_rad[2], n_yaw).tolist())
+
+
 def _as_target(name: str, value) -> tuple:
     """One target (3 floats) [m], or IkInputError naming the argument."""
     array = np.asarray(value, dtype=float)
@@ -402,12 +409,17 @@ class IkSolver:
         return q if ok else q_anfis
 
     def _elbow_guided_start_one(self, wrist, elbow, q_start, n_yaw: int = 33):
-        """:meth:`_elbow_guided_start` for one target: the grid's members in one array call."""
+        """:meth:`_elbow_guided_start` for one target: the grid's members one at a time (scalar
+        math costs less than numpy calls here, most of all with cold caches in the node)."""
         arm = self.scalar
-        q, ok = arm.members(wrist, np.linspace(arm.lower_rad[2], arm.upper_rad[2], n_yaw))
-        d = np.where(ok, np.linalg.norm(arm.elbows(q) - elbow, axis=1), np.inf)
-        j = int(np.argmin(d))          # the first of equal distances, as the batch loop's strict '<'
-        return tuple(q[j].tolist()) if d[j] < _distance(arm.elbow(q_start), elbow) else q_start
+        best, best_d = q_start, _distance(arm.elbow(q_start), elbow)
+        for yaw in _yaw_grid(arm, n_yaw):
+            q, ok = arm.member(wrist, yaw)
+            if ok:
+                d = _distance(arm.elbow(q), elbow)
+                if d < best_d:           # strictly nearer, in grid order: as the batch loop
+                    best, best_d = q, d
+        return best
 
     def solve(self, target_wrist_in_torso, elbow_target=None,
               refine_iterations: int = DEFAULT_REFINE_ITERATIONS) -> np.ndarray:
