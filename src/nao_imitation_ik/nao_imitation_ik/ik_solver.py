@@ -50,6 +50,7 @@ __all__ = ["IkSolver", "IkResult", "IkInputError", "dls_refine", "dls_refine_one
 
 DEFAULT_REFINE_ITERATIONS = 4
 FALLBACK_ITERATIONS = 20      # rare restarts may need more steps (targets on the workspace edge)
+FINE_YAW_GRID = 105           # second search for the start where the 31-value ElbowYaw grid finds no feasible value
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 
 
@@ -352,6 +353,8 @@ class IkSolver:
         q, ok = solve_with_elbow_yaw(self.geometry, wrist, q_anfis[:, 2])
         if not ok.all():
             q[~ok], ok[~ok] = canonical_solution(self.geometry, wrist[~ok], n_grid=31, n_refine=2)
+        if not ok.all():     # a feasible ElbowYaw interval narrower than the coarse grid's step
+            q[~ok], ok[~ok] = canonical_solution(self.geometry, wrist[~ok], n_grid=FINE_YAW_GRID, n_refine=2)
         return np.where(ok[:, None], q, q_anfis), ok
 
     def _elbow_guided_start(self, wrist, elbow, q_anfis, n_yaw: int = 33):
@@ -406,6 +409,8 @@ class IkSolver:
         q, ok = self.scalar.member(wrist, q_anfis[2])
         if not ok:
             q, ok = self.scalar.nearest_feasible_yaw(wrist, 0.0, n_grid=31, n_refine=2)
+        if not ok:           # as in _on_family: a narrow feasible interval
+            q, ok = self.scalar.nearest_feasible_yaw(wrist, 0.0, n_grid=FINE_YAW_GRID, n_refine=2)
         return q if ok else q_anfis
 
     def _elbow_guided_start_one(self, wrist, elbow, q_start, n_yaw: int = 33):

@@ -19,10 +19,13 @@ reachable point are found in two steps:
    call per joint and sign for every target at once; Pinocchio's Jacobian is one configuration
    per call). The best of the ``k`` starts is kept.
 
-A target whose remaining error is below ``tolerance_m`` is reachable and passed on unchanged;
-any other is replaced by the wrist of the refined configuration — a reachable point, the
-nearest one found (locally nearest: the steps descend the distance from the nearest samples)
-— and counted as moved.
+A target whose remaining error is below ``tolerance_m`` counts as reachable; any other is
+replaced by the wrist of the refined configuration — a reachable point, the nearest one found
+(locally nearest: the steps descend the distance from the nearest samples) — and counted as
+moved. Reachable targets the steps reach within ``tolerance_m / 100`` are passed on unchanged;
+the others (at most ``tolerance_m`` outside the exact workspace) are snapped to the refined
+wrist as well, without being counted, so that every point passed on is exactly reachable and
+the IK downstream is not left to converge toward a point off its workspace.
 """
 from __future__ import annotations
 
@@ -77,7 +80,10 @@ class ReachableSet:
         q_best = q.reshape(n, -1, 4)[np.arange(n), best]
         residual_m = error[np.arange(n), best]
         moved = residual_m > self.tolerance_m
-        points = np.where(moved[:, None], self.arm.wrist_in_torso(q_best), targets)
+        # targets within the tolerance but not reached exactly (just outside the workspace) are
+        # snapped too, so every returned point is the wrist of a configuration within limits
+        snapped = residual_m > self.tolerance_m * 1e-2
+        points = np.where(snapped[:, None], self.arm.wrist_in_torso(q_best), targets)
         return Projection(points, moved, np.where(moved, residual_m, 0.0), q_best)
 
     def contains(self, targets_in_torso: np.ndarray) -> np.ndarray:
