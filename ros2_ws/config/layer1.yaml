@@ -8,10 +8,9 @@
 
 /**/anfis_ik:
   ros__parameters:
-    # The paper's pure ANFIS in the live graph: ~0.2 ms per wrist target. The default damped
-    # least-squares refinement costs ~1.4 ms per target (8 ms with the elbow-guided choice, and
-    # tens of ms for its closed-form restarts), and at 100 Hz x 2 arms beside the rest of the
-    # graph on 2 cores anfis_ik then falls behind and loses targets, which cpg refuses as a
-    # demonstration full of gaps. Where the CPU allows, --params a file with
-    # refine_iterations: 4 (the node's default).
+    # The paper's pure ANFIS in the live graph. The default refined IK (refine_iterations: 4)
+    # now fits the CPU budget (~0.2 ms CPU per target, p99 < 1 ms in the full graph), and its
+    # wrist error is ~0 instead of ~0.4 mm, but its elbow-guided, causal choice of ElbowYaw
+    # repeats less from cycle to cycle than ANFIS's (a function of the wrist), so cpg learns a
+    # less periodic demonstration (docs/running.md). --params a file to choose it.
     refine_iterations: 0
