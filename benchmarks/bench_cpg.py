@@ -300,10 +300,15 @@ def layer1_repeatability(n_periods=6):
         ax.set_ylabel("deg")
         ax.set_title("dumbbell_press: layer-1 RElbowYaw where the elbow is nearly straight")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(FIG_DIR / "cpg_layer1_cyclic_elbow_yaw.png", dpi=110)
-        plt.close(fig)
-        print(f"  plot: {FIG_DIR / 'cpg_layer1_cyclic_elbow_yaw.png'}")
+        _save_figure(fig, "cpg_layer1_cyclic_elbow_yaw.png")
+
+
+def _save_figure(fig, filename: str) -> None:
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    fig.savefig(FIG_DIR / filename, dpi=110)
+    plt.close(fig)
+    print(f"  plot: {FIG_DIR / filename}")
 
 
 # --- perturbation and limits (network core) ---------------------------------------------
@@ -402,9 +407,7 @@ def plot_curves(all_rows, compute_rows):
         ax.set_xlabel("seconds of demonstration")
         ax.set_ylabel("test error, max joint [% of range]")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(FIG_DIR / "cpg_error_vs_demo_seconds.png", dpi=110)
-    plt.close(fig)
+    _save_figure(fig, "cpg_error_vs_demo_seconds.png")
     fig, ax = plt.subplots(figsize=(5, 3.6))
     for name, rows in compute_rows.items():
         p = np.array(rows["pso"])
@@ -418,9 +421,7 @@ def plot_curves(all_rows, compute_rows):
     ax.set_xlabel("compute seconds")
     ax.set_ylabel("test error, max joint [% of range]")
     ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(FIG_DIR / "cpg_error_vs_compute.png", dpi=110)
-    plt.close(fig)
+    _save_figure(fig, "cpg_error_vs_compute.png")
 
 
 def main(argv=None):
