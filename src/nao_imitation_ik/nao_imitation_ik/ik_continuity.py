@@ -199,18 +199,12 @@ def smooth_sequence(solver, wrist_in_torso, elbow_target=None, refine_iterations
     if wrist is None:
         return independent
     geom = solver.geometry
-    lo, hi = geom.lower_rad[2], geom.upper_rad[2]
     path = None
     for n_states, half in DP_PASSES:
-        if path is None:
-            yaws = np.tile(np.linspace(lo, hi, n_states), (len(wrist), 1))
-        else:
-            yaws = np.clip(np.nan_to_num(path)[:, None] + np.linspace(-half, half, n_states)[None], lo, hi)
-        q, ok = solve_with_elbow_yaw(geom, np.repeat(wrist, n_states, 0), yaws.ravel())
-        q, ok = q.reshape(len(wrist), n_states, 4), ok.reshape(len(wrist), n_states)
+        yaws, q, ok = family_states(geom, wrist, n_states, half, path)
         unary = np.where(ok, _unary(geom, q, yaws, elbow), np.inf)
         _bridge(unary, q, ok, yaws)
-        path = _viterbi(unary, q, weight, yaws, path)
+        path = viterbi_yaw_path(unary, q, weight, yaws)
     q, ok = solve_with_elbow_yaw(geom, wrist, np.where(np.isfinite(path), path, 0.0))
     ok &= np.isfinite(path)
     # the closed form accepts members up to 1e-9 rad outside a limit: clip (moves the wrist < 1 nm)
@@ -248,15 +242,35 @@ def _bridge(unary, q, ok, yaws):
             q[t], yaws[t] = q[t - 1], yaws[t - 1]
 
 
+def family_states(geom, wrist, n_states: int, half_width_rad=None, around_yaw=None):
+    """The states of one dynamic-programming pass: (yaws (T, K), q (T, K, 4), ok (T, K)), the
+    closed-form family members of each frame's wrist (T, 3) on K = ``n_states`` ElbowYaw values:
+    over the joint's range when ``around_yaw`` is None, else within +-``half_width_rad`` of
+    ``around_yaw`` (T,) [rad] (NaN taken as 0), clipped to the range."""
+    lo, hi = geom.lower_rad[2], geom.upper_rad[2]
+    if around_yaw is None:
+        yaws = np.tile(np.linspace(lo, hi, n_states), (len(wrist), 1))
+    else:
+        offsets = np.linspace(-half_width_rad, half_width_rad, n_states)
+        yaws = np.clip(np.nan_to_num(around_yaw)[:, None] + offsets[None], lo, hi)
+    q, ok = solve_with_elbow_yaw(geom, np.repeat(wrist, n_states, 0), yaws.ravel())
+    return yaws, q.reshape(len(wrist), n_states, 4), ok.reshape(len(wrist), n_states)
+
+
+def elbow_state_cost(geom, q, elbow):
+    """(T, K) squared elbow error [m^2] of the states q (T, K, 4) against elbow targets (T, 3)."""
+    n, k = q.shape[:2]
+    return np.sum((geom.elbow(q.reshape(-1, 4)).reshape(n, k, 3) - elbow[:, None]) ** 2, axis=2)
+
+
 def _unary(geom, q, yaws, elbow):
     """(T, K) per-state cost: squared elbow error [m^2], or the rule preference without elbow."""
     if elbow is None:
         return NO_ELBOW_YAW_WEIGHT * yaws ** 2
-    n, k = yaws.shape
-    return np.sum((geom.elbow(q.reshape(-1, 4)).reshape(n, k, 3) - elbow[:, None]) ** 2, axis=2)
+    return elbow_state_cost(geom, q, elbow)
 
 
-def _viterbi(unary, q, weight, yaws, previous_path):
+def viterbi_yaw_path(unary, q, weight, yaws):
     """Minimum-cost path (T,) of ElbowYaw values through the states (T, K); NaN where a frame has
     no finite state (the path restarts after it). Transition cost ``weight |q_t - q_{t-1}|^2``."""
     n, k = unary.shape

@@ -31,9 +31,10 @@ rates, which tell the outward and the return pass apart) are nearest to t's, cha
 to cycle (so a slow tempo drift is followed). A recording without a clear period (peak <
 ``MIN_PERIODICITY``) or shorter than 2 periods is returned unchanged.
 
-The dynamic programme is our own small Viterbi over an ElbowYaw grid (121 values over the range,
-then +-3 deg at 0.5 deg, +-0.5 deg at 0.1 deg), written here because the unary term differs
-from ``smooth_sequence``'s; the transition term is the same (``SMOOTHING_WEIGHT_M2_PER_RAD2``).
+The dynamic programme is ``smooth_sequence``'s (:mod:`nao_imitation_ik.ik_continuity`: the
+same ElbowYaw grids ``DP_PASSES``, 121 values over the range, then +-3 deg at 0.5 deg, +-0.5 deg
+at 0.1 deg, the same Viterbi and transition term ``SMOOTHING_WEIGHT_M2_PER_RAD2``) with the pull
+added to its unary term.
 The reference is smoothed by a moving mean over ``REFERENCE_SMOOTHING`` periods (a median of a
 few values jumps where the matched cycles swap). The weights are
 engineering choices of ours (no source). Frames where no grid member is feasible keep the first
@@ -47,7 +48,8 @@ import numpy as np
 from scipy.signal import correlate, find_peaks
 
 from nao_imitation_ik.arm_redundancy import solve_with_elbow_yaw
-from nao_imitation_ik.ik_continuity import SMOOTHING_WEIGHT_M2_PER_RAD2
+from nao_imitation_ik.ik_continuity import (DP_PASSES, SMOOTHING_WEIGHT_M2_PER_RAD2, elbow_state_cost,
+                                            family_states, viterbi_yaw_path)
 from nao_imitation_ik.ik_solver import IkResult
 
 __all__ = ["CyclicReport", "cycle_consistent_sequence", "period_frames", "match_next_cycle",
@@ -57,7 +59,6 @@ PULL_WEIGHT_M2_PER_RAD2 = 3e-4   # 10 deg from the other cycles' value costs as 
 MATCH_WINDOW = 0.15              # periods either side of one period later
 MIN_PERIODICITY = 0.5            # normalised autocorrelation peak needed to call the recording rhythmic
 REFERENCE_SMOOTHING = 0.05       # moving-mean window of the reference, in periods
-GRID_PASSES = ((121, None), (13, np.radians(3.0)), (11, np.radians(0.5)))
 
 
 @dataclass(frozen=True)
@@ -148,42 +149,20 @@ def _smooth(reference: np.ndarray, frames: int) -> np.ndarray:
     return np.where(den > 0, num / np.maximum(den, 1e-12), np.nan)
 
 
-def _viterbi(unary: np.ndarray, q: np.ndarray, weight: float) -> np.ndarray:
-    """State index (T,) minimising sum unary[t, k_t] + weight |q[t, k_t] - q[t-1, k_{t-1}]|^2."""
-    n, k = unary.shape
-    back = np.zeros((n, k), dtype=np.int64)
-    total = unary[0].copy()
-    for t in range(1, n):
-        cand = total[:, None] + weight * np.sum((q[t][None] - q[t - 1][:, None]) ** 2, axis=2)
-        back[t] = np.argmin(cand, axis=0)
-        total = cand[back[t], np.arange(k)] + unary[t]
-    path = np.empty(n, dtype=np.int64)
-    path[-1] = int(np.argmin(total))
-    for t in range(n - 1, 0, -1):
-        path[t - 1] = back[t, path[t]]
-    return path
-
-
 def _solve_path(geom, wrist, elbow, reference, first_q, keep, pull, weight):
     """q (T, 4) on the ElbowYaw path of least cost (module docstring); ``keep`` rows and rows
     without a feasible member keep ``first_q``."""
-    lo, hi = geom.lower_rad[2], geom.upper_rad[2]
     yaw = None
-    n = len(wrist)
-    for n_states, half in GRID_PASSES:
-        yaws = (np.tile(np.linspace(lo, hi, n_states), (n, 1)) if yaw is None
-                else np.clip(yaw[:, None] + np.linspace(-half, half, n_states)[None], lo, hi))
-        q, ok = solve_with_elbow_yaw(geom, np.repeat(wrist, n_states, 0), yaws.ravel())
-        q, ok = q.reshape(n, n_states, 4), ok.reshape(n, n_states)
-        unary = np.sum((geom.elbow(q.reshape(-1, 4)).reshape(n, n_states, 3) - elbow[:, None]) ** 2, axis=2)
-        ref = np.where(np.isfinite(reference), reference, first_q[:, 2])
+    ref = np.where(np.isfinite(reference), reference, first_q[:, 2])
+    for n_states, half in DP_PASSES:
+        yaws, q, ok = family_states(geom, wrist, n_states, half, yaw)
+        unary = elbow_state_cost(geom, q, elbow)
         unary = np.where(ok, unary + pull * (yaws - ref[:, None]) ** 2, np.inf)
         fixed = keep | ~ok.any(axis=1)    # no feasible member: the first path's solution, at no cost
         unary[fixed] = 0.0
         q[fixed] = first_q[fixed, None]
         yaws[fixed] = first_q[fixed, 2:3]
-        idx = _viterbi(unary, q, weight)
-        yaw = yaws[np.arange(n), idx]
+        yaw = viterbi_yaw_path(unary, q, weight, yaws)   # every frame has a finite state here
     q, ok = solve_with_elbow_yaw(geom, wrist, yaw)
     fixed = keep | ~ok
     out = np.where(fixed[:, None], first_q, np.clip(q, geom.lower_rad, geom.upper_rad))
