@@ -80,7 +80,7 @@ def _fd_jacobian(fk, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
     return np.transpose((points[:, :4] - points[:, 4:]) / (2.0 * h), (0, 2, 1))
 
 
-def _point_and_jacobian(fk, q: np.ndarray, h: float = 1e-6):
+def fd_point_and_jacobian(fk, q: np.ndarray, h: float = 1e-6):
     """fk(q) (N, 3) and its central-difference Jacobian (N, 3, 4), from one batched call."""
     n = len(q)
     steps = np.concatenate([np.zeros((1, 4)), np.eye(4) * h, -np.eye(4) * h])   # (9, 4)
@@ -120,7 +120,7 @@ def dls_refine(arm, q0: np.ndarray, wrist_target: np.ndarray, iterations: int,
     """
     lower, upper = arm.lower_rad, arm.upper_rad
     q = np.clip(q0, lower, upper)
-    p, jac = _point_and_jacobian(arm.wrist, q)
+    p, jac = fd_point_and_jacobian(arm.wrist, q)
     lam = np.full(len(q), float(damping))
     best_q, best_e = q.copy(), np.linalg.norm(wrist_target - p, axis=1)
     for _ in range(iterations):
@@ -129,7 +129,7 @@ def dls_refine(arm, q0: np.ndarray, wrist_target: np.ndarray, iterations: int,
         err = wrist_target - p
         q_new = np.clip(q + _projected_step(arm, q, err, jac, lam, elbow_target, elbow_gain,
                                             elbow_damping), lower, upper)
-        p_new, jac_new = _point_and_jacobian(arm.wrist, q_new)
+        p_new, jac_new = fd_point_and_jacobian(arm.wrist, q_new)
         e_old = np.linalg.norm(err, axis=1)
         e_new = np.linalg.norm(wrist_target - p_new, axis=1)
         accept = (e_new <= max_growth * e_old) | (e_new < accept_below_m)

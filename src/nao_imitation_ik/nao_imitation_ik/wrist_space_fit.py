@@ -47,6 +47,7 @@ import scipy.sparse.linalg
 from threadpoolctl import threadpool_limits
 
 from nao_imitation_ik.anfis import Anfis, AnfisInputError, firing
+from nao_imitation_ik.ik_solver import fd_point_and_jacobian
 
 __all__ = ["WristFitReport", "fit_consequents_in_wrist_space", "wrist_jacobian"]
 
@@ -66,14 +67,11 @@ class WristFitReport:
 def wrist_jacobian(wrist_fk: Callable[[np.ndarray], np.ndarray], q: np.ndarray, h_rad: float = 1e-6,
                    batch_size: int = 100000):
     """(wrist (N, 3) [m], d wrist / d q (N, 3, 4) [m/rad]) by central differences of the
-    vectorised forward kinematics ``wrist_fk`` ((N, 4) -> (N, 3)), batched."""
-    steps = np.concatenate([np.zeros((1, 4)), np.eye(4) * h_rad, -np.eye(4) * h_rad])
+    vectorised forward kinematics ``wrist_fk`` ((N, 4) -> (N, 3)), batched (bounded memory)
+    over :func:`nao_imitation_ik.ik_solver.fd_point_and_jacobian`."""
     wrist, jac = np.empty((len(q), 3)), np.empty((len(q), 3, 4))
     for s in range(0, len(q), batch_size):
-        qb = q[s:s + batch_size]
-        points = wrist_fk((qb[:, None, :] + steps[None]).reshape(-1, 4)).reshape(len(qb), 9, 3)
-        wrist[s:s + len(qb)] = points[:, 0]
-        jac[s:s + len(qb)] = np.transpose((points[:, 1:5] - points[:, 5:]) / (2.0 * h_rad), (0, 2, 1))
+        wrist[s:s + batch_size], jac[s:s + batch_size] = fd_point_and_jacobian(wrist_fk, q[s:s + batch_size], h_rad)
     return wrist, jac
 
 
