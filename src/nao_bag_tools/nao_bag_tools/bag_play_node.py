@@ -11,7 +11,6 @@ before the nodes named in ``wait_for_nodes`` have matched their topics
 import sys
 import threading
 
-import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
@@ -198,7 +197,7 @@ class BagPlayNode(Node):
 def play_to_end(node: BagPlayNode) -> int:
     """Spin until the bag has been played (every pass); 1 if the playback failed."""
     try:
-        rclpy.spin_until_future_complete(node, node.done)
+        node.executor.spin_until_future_complete(node.done)
         if node.done.done():
             stats = node.done.result()  # re-raises what stopped the playback
             node.get_logger().info(f"played {stats.published} messages in {stats.passes} pass(es)")

@@ -22,6 +22,9 @@
   takes that scheduling once built, before its first message: its start-up (imports, models,
   a file to read) ran at the normal priority like any batch work, its stream then has
   precedence over it (:func:`take_precedence`).
+- The node spins on a :class:`~nao_common.ros_executor.LeanExecutor` (``node.executor``; a
+  node's own ``run`` spins it with ``node.executor.spin_once``): rclpy's callbacks at a
+  fraction of its executor's CPU.
 - Otherwise the status is what the node's ``run`` returned (0 when it returns None).
 """
 
@@ -43,6 +46,7 @@ from rclpy.exceptions import (
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
+from nao_common.ros_executor import LeanExecutor
 from nao_common.scheduling import (
     SCHEDULING_ENV,
     WORKER_SCHEDULING_ENV,
@@ -134,6 +138,15 @@ class StopWatchdog:
         return 0.0 if self.armed_at is None else time.monotonic() - self.armed_at
 
 
+def _shutdown_quietly(executor) -> None:
+    """Stop the executor (its wait set goes before the node); a context already shut down by a
+    signal may have taken the executor's guard condition with it."""
+    try:
+        executor.shutdown(timeout_sec=0.0)
+    except Exception:  # noqa: BLE001 - nothing left to run; the stop goes on
+        pass
+
+
 def run_node(
     make_node: Callable[[], object],
     name: str,
@@ -153,6 +166,7 @@ def run_node(
     rclpy.init(args=args, signal_handler_options=signal_handler_options)
     logger = rclpy.logging.get_logger(name)
     watchdog = StopWatchdog(rclpy.get_default_context())
+    executor = LeanExecutor()
     node = None
     status: int | None = 0
     reason = "the node ended"
@@ -167,7 +181,8 @@ def run_node(
         workers = requested_scheduling(name, env=WORKER_SCHEDULING_ENV)
         if workers is not None:
             logger.info(f"its worker processes at {share_with_workers(workers)}")
-        status = run(node) if run is not None else rclpy.spin(node)
+        executor.add_node(node)
+        status = run(node) if run is not None else executor.spin()
     except KeyboardInterrupt:
         reason = "interrupted (SIGINT)"
     except ExternalShutdownException:
@@ -184,6 +199,7 @@ def run_node(
             raise
     finally:
         watchdog.arm()
+        _shutdown_quietly(executor)
         if node is not None:
             node.destroy_node()
         if reason:

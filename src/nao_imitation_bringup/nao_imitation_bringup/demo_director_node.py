@@ -192,7 +192,7 @@ def run_schedule(node: DemoDirector) -> int:
     """Spin until the schedule finishes: 0 when it completed, 1 when the run could not go on;
     stopped by a signal (the user, the launch script) is not a failure of the schedule."""
     while rclpy.ok() and node.result is None:
-        rclpy.spin_once(node, timeout_sec=0.1)
+        node.executor.spin_once(timeout_sec=0.1)
     return 0 if node.result is None or node.result.ok else 1
 
 

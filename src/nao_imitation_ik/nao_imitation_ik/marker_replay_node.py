@@ -282,10 +282,10 @@ class MarkerReplayNode(Node):
 def play_to_end(node: MarkerReplayNode) -> int:
     """Spin until the last frame is out (unless looping), then publish the final counts."""
     while rclpy.ok() and node.diag.state != "finished":
-        rclpy.spin_once(node, timeout_sec=0.1)
+        node.executor.spin_once(timeout_sec=0.1)
     if rclpy.ok():  # not stopped by a signal
         node.diag.publish()
-        rclpy.spin_once(node, timeout_sec=0.2)
+        node.executor.spin_once(timeout_sec=0.2)
     return 0
 
 
