@@ -31,26 +31,27 @@ from .pso import pso_minimize
 __all__ = ["fit_pso"]
 
 
-def _harmonics(theta, n_harmonics):
-    """cos kθ, sin kθ for k = 1..K by the angle-addition recurrence (one cos/sin call)."""
-    c1, s1 = np.cos(theta), np.sin(theta)
-    cos_k, sin_k = [c1], [s1]
-    for _ in range(n_harmonics - 1):
-        c, s = cos_k[-1], sin_k[-1]
-        cos_k.append(c * c1 - s * s1)
-        sin_k.append(s * c1 + c * s1)
-    return np.stack(cos_k, axis=-1), np.stack(sin_k, axis=-1)
-
-
 def _stage1_cost(t_s, q_scaled, n_harmonics):
-    """Cost of positions (J, P, 2+2K) = [f, o, a_1..K, b_1..K] per joint (scaled units)."""
+    """Cost of positions (J, P, 2+2K) = [f, o, a_1..K, b_1..K] per joint (scaled units).
+
+    cos kθ and sin kθ come from the angle-addition recurrence (one cos/sin call per position and
+    sample) and are summed into the output harmonic by harmonic, never stacked into a
+    (J, P, N, K) array: stacking them took 60 % of a fit (karate, 6 s window: 13 ms per
+    iteration with the stack, 3.1 s of CPU per fit)."""
+    target = q_scaled.T[:, None, :]  # (J, 1, N)
 
     def cost(x):
         theta = 2 * np.pi * x[..., 0:1] * t_s  # (J, P, N)
-        cos_k, sin_k = _harmonics(theta, n_harmonics)  # (J, P, N, K)
-        a, b = x[..., None, 2 : 2 + n_harmonics], x[..., None, 2 + n_harmonics :]
-        q_hat = x[..., 1:2] + np.sum(cos_k * a + sin_k * b, axis=-1)
-        return np.mean((q_hat - q_scaled.T[:, None, :]) ** 2, axis=-1)
+        c1, s1 = np.cos(theta), np.sin(theta)
+        c, s = c1, s1
+        q_hat = x[..., 1:2] + x[..., 2:3] * c + x[..., 2 + n_harmonics : 3 + n_harmonics] * s
+        for k in range(1, n_harmonics):
+            c, s = c * c1 - s * s1, s * c1 + c * s1
+            q_hat += (
+                x[..., 2 + k : 3 + k] * c + x[..., 2 + n_harmonics + k : 3 + n_harmonics + k] * s
+            )
+        q_hat -= target
+        return np.mean(q_hat * q_hat, axis=-1)
 
     return cost
 
