@@ -269,12 +269,9 @@ class CpgController:
         range_rad = np.maximum(np.ptp(job.q_rad, axis=0), 1e-3)
         t, q = self.buffer.samples(last_s=1.0 / fit.frequency_hz)
         phase = estimate_phase_rad(fit, t, q, now_s, omega, range_rad) if t.size > 3 else 0.0
-        # the demonstration's phase over the fitted window up to now, for the learned frequency
-        first = job.t_s < job.t_s[0] + 1.0 / fit.frequency_hz
-        phase0 = estimate_phase_rad(
-            fit, job.t_s[first], job.q_rad[first], job.t_s[0], omega, range_rad
-        )
-        advance = phase - phase0
+        # the demonstration's phase advance over the fitted window up to now (its phase at the
+        # window's start came with the fit)
+        advance = phase - outcome.window_phase_rad
         turns = np.round(fit.frequency_hz * (now_s - job.t_s[0]) - advance / (2 * np.pi))
         # the last command carried on to now: the network starts exactly where the robot is
         # heading (its fading correction covers the gap to the fitted shape), so the switch adds

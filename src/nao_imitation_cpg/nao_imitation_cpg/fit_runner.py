@@ -37,6 +37,7 @@ from .errors import DemonstrationRefused
 from .fit_ls import fit_frequency_ls
 from .fit_model import CpgFit
 from .fit_pso import fit_pso
+from .takeover import estimate_phase_rad
 
 __all__ = [
     "FITTERS",
@@ -71,6 +72,9 @@ class FitOutcome:
     refusal: str | None = None  # the refusal's message
     reason: str | None = None  # its tag (DemonstrationRefused.reason)
     process_id: int = 0  # the process the fit ran in
+    #: the demonstration's phase over the window's first period, for the fitted frequency
+    #: (:func:`window_phase_rad`): computed with the fit, off the command loop
+    window_phase_rad: float = 0.0
 
 
 def run_fit(job: FitJob, progress=None) -> FitOutcome:
@@ -80,9 +84,24 @@ def run_fit(job: FitJob, progress=None) -> FitOutcome:
         kwargs = {"seed": job.seed} if job.fitter == "pso" else {}
         fit = FITTERS[job.fitter](demo, progress=progress, **kwargs)
         fit.phase0_rad = 0.0
-        return FitOutcome(fit, float(job.t_s[0]), process_id=os.getpid())
+        return FitOutcome(
+            fit,
+            float(job.t_s[0]),
+            process_id=os.getpid(),
+            window_phase_rad=window_phase_rad(fit, job),
+        )
     except DemonstrationRefused as exc:  # sent back as text: its subclasses do not pickle
         return FitOutcome(None, float(job.t_s[0]), exc.message, exc.reason, os.getpid())
+
+
+def window_phase_rad(fit: CpgFit, job: FitJob) -> float:
+    """The demonstration's phase at the window's first sample, estimated over its first period
+    (the take-over counts the cycles from there; 4-5 ms of the take-over tick when it was
+    computed in the loop)."""
+    first = job.t_s < job.t_s[0] + 1.0 / fit.frequency_hz
+    range_rad = np.maximum(np.ptp(job.q_rad, axis=0), 1e-3)
+    omega = 2 * np.pi * fit.frequency_hz
+    return estimate_phase_rad(fit, job.t_s[first], job.q_rad[first], job.t_s[0], omega, range_rad)
 
 
 def refusal_of(outcome: FitOutcome) -> DemonstrationRefused:
