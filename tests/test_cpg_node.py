@@ -275,3 +275,47 @@ def test_a_non_periodic_demonstration_is_refused(ros_graph, rclpy_node):
     assert "refused" in probe.diag["_message"]
     assert "demonstration refused" in ros_graph.log(proc)
     assert proc.poll() is None
+
+
+def test_after_the_take_over_the_network_follows_a_demonstrator_who_speeds_up(
+    ros_graph, rclpy_node
+):
+    """The follower live, over DDS, with the default fitter (PSO in the worker process): the
+    demonstration goes on after the take-over and its tempo rises by 15 %; the commands stay in
+    step with it (compared at their stamps), the network's tempo becomes the new one."""
+    from sensor_msgs.msg import JointState
+
+    proc = ros_graph.start("nao_imitation_cpg", "cpg", params={"learn_seconds": 8.0})
+    probe = Probe(rclpy_node)
+    step = {"at_s": None}
+    factor = 1.15
+
+    def demo_phase_rad(t_s):
+        if step["at_s"] is None or t_s < step["at_s"]:
+            return 2 * np.pi * F_HZ * t_s
+        return 2 * np.pi * F_HZ * (step["at_s"] + factor * (t_s - step["at_s"]))
+
+    def demo_at(t_s):
+        return demo_q(demo_phase_rad(t_s) / (2 * np.pi * F_HZ))
+
+    def publish():
+        now = rclpy_node.get_clock().now()
+        msg = JointState(name=probe.names, position=demo_at(now.nanoseconds * 1e-9).tolist())
+        msg.header.stamp = now.to_msg()
+        probe.pub.publish(msg)
+
+    rclpy_node.create_timer(0.01, publish)
+    assert spin_until(rclpy_node, lambda: probe.diag.get("state") == "running", 60), ros_graph.log(
+        proc
+    )
+    probe.spin(2.0)
+    step["at_s"] = time.time()
+    probe.spin(12.0)  # 17 periods of the new tempo
+    t, q = probe.arrays(since=step["at_s"] + 6.0)
+    span = _limits().upper_rad - _limits().lower_rad
+    err = np.abs(q - np.array([demo_at(x) for x in t])) / span
+    # the network alone would be a third of a cycle off per 2 periods by now (15 % faster)
+    assert np.percentile(err, 95) < 0.03, np.percentile(err, 95)
+    tempo_hz = float(probe.diag["follower.tempo_hz"])
+    assert abs(tempo_hz / (factor * F_HZ) - 1.0) < 0.02, tempo_hz
+    assert probe.diag["follower.state"] == "following", probe.diag
