@@ -42,6 +42,7 @@ from nao_imitation_ik.train_anfis import held_out_targets  # noqa: E402
 
 #: anfis_ik's scheduling in the launch scripts (ros2_ws/launch/lib/common.sh).
 SCHEDULING = "fifo:26"
+WARM_UP_FRAMES = 20  # sent first, their round trips reported apart
 
 RACING = ROOT.parent / "shared" / "data" / "mocap" / "racing_full.c3d"
 DEMOS = ROOT / "src" / "nao_imitation_ik" / "nao_imitation_ik" / "demos"
@@ -194,6 +195,8 @@ def node_latency(
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
 
+    from nao_common.ros_executor import LeanExecutor
+
     domain = ros_domain_id()
     env = dict(
         os.environ,
@@ -224,9 +227,10 @@ def node_latency(
     node = rclpy.create_node("bench_ik_probe", context=context)
     print(f"  (probe and node at {take_precedence(SCHEDULING)})")
     gc.freeze()  # the probe's own start-up objects out of its collections, as run_node does
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    # the nodes' own executor: rclpy's adds milliseconds per message to the probe's side
+    executor = LeanExecutor(context=context)
     executor.add_node(node)
-    sent, round_trip, diag = {}, [], {}
+    sent, round_trip, diag, warm_up = {}, [], {}, None
 
     def on_joints(msg):
         key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
@@ -244,7 +248,7 @@ def node_latency(
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in xyz)
         return msg
 
-    node.create_subscription(JointState, "imitation/joint_targets", on_joints, 100)
+    joints_sub = node.create_subscription(JointState, "imitation/joint_targets", on_joints, 100)
     node.create_subscription(DiagnosticArray, "diagnostics", on_diag, 10)
     topics = {
         "L": ("left_wrist/target", "left_elbow/target"),
@@ -253,12 +257,19 @@ def node_latency(
     pubs = {s: tuple(node.create_publisher(PoseStamped, t, 100) for t in topics[s]) for s in SIDES}
     try:
         deadline = time.monotonic() + 60
+        # every link matched both ways: the node's output to this probe too (before it, the
+        # first outputs waited for discovery: 110 ms falling to 11 ms over the first 10 frames)
         while (
-            not all(p.get_subscription_count() for ps in pubs.values() for p in ps)
+            not (
+                all(p.get_subscription_count() for ps in pubs.values() for p in ps)
+                and joints_sub.get_publisher_count()
+            )
             and time.monotonic() < deadline
         ):
             executor.spin_once(timeout_sec=0.05)
-        for i in range(n_frames):
+        for i in range(WARM_UP_FRAMES + n_frames):
+            if i == WARM_UP_FRAMES:  # the first frames (the node's first solves) apart
+                warm_up, round_trip[:] = list(round_trip), []
             stamp = node.get_clock().now().to_msg()
             sent[(stamp.sec, stamp.nanosec)] = time.perf_counter()
             for side, (wrist_pub, elbow_pub) in pubs.items():  # as marker_replay: wrist, then elbow
@@ -277,7 +288,7 @@ def node_latency(
         rclpy.try_shutdown(context=context)
         proc.send_signal(subprocess.signal.SIGINT)
         proc.wait(10)
-    rt = 1e3 * np.array(round_trip)
+    rt, first = 1e3 * np.array(round_trip), 1e3 * np.array(warm_up or [np.nan])
     print(
         f"  anfis_ik node (refine_iterations {refine_iterations}), {n_frames} frame pairs at "
         f"100 Hz ({label}): processing latency "
@@ -286,7 +297,8 @@ def node_latency(
         f"its thread CPU time p50 {float(diag.get('cpu_latency_p50_ms', 'nan')):.3f} ms, "
         f"p99 {float(diag.get('cpu_latency_p99_ms', 'nan')):.3f} ms (node diagnostics); round trip "
         "right target -> joint_targets over DDS p50 "
-        f"{np.median(rt):.2f} ms, p99 {np.percentile(rt, 99):.2f} ms ({len(rt)} received)"
+        f"{np.median(rt):.2f} ms, p99 {np.percentile(rt, 99):.2f} ms, max {rt.max():.2f} ms "
+        f"({len(rt)} received; the {WARM_UP_FRAMES} frames before them: max {np.max(first):.2f} ms)"
     )
 
 
