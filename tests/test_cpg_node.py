@@ -125,7 +125,7 @@ def test_learns_from_targets_takes_over_in_phase_and_carries_on(ros_graph, rclpy
     )
     t_takeover = time.time()
     assert float(probe.diag["demonstration_s"]) < 7.5  # stopped early on 4 periods
-    probe.spin(3.0)
+    probe.spin(4.0)
     probe.publishing = False
     t_stop = time.time()
     probe.spin(2.0)
@@ -144,8 +144,13 @@ def test_learns_from_targets_takes_over_in_phase_and_carries_on(ros_graph, rclpy
     assert max_rate(t[around], q[around], 0.01) < 1.5 * demo_speed()
     rates = np.abs(np.diff(q, axis=0)) / np.maximum(np.diff(t), 0.01)[:, None]
     assert np.all(rates <= 1.05 * _limits().velocity_rad_s)  # nowhere beyond NAO's speed
-    # in phase with the demonstration after take-over (compared at each command's stamp)
-    run = (t > t_switch + 0.5) & (t < t_stop)
+    # in phase with the demonstration after take-over (compared at each command's stamp), once
+    # the take-over's correction (the gap from the last passed-through command, fading with
+    # tau_takeover_s) is gone: 0.5 s after the switch a CI run was still 6.6 % of range off (six
+    # runs here: 0.2-0.5 %, fading with the correction); the switch itself is checked above
+    from nao_imitation_cpg.oscillators import NetworkGains
+
+    run = (t > t_switch + 3 * NetworkGains().tau_takeover_s) & (t < t_stop)
     err = np.abs(q[run] - np.array([demo_q(x) for x in t[run]])) / span
     assert np.percentile(err, 95) < 0.01, np.percentile(err, 95)
     # carries on after the demonstration stopped, still on the rhythm
