@@ -80,9 +80,6 @@ class _Plan:
                 executor._context.handle,
             )
 
-    def destroy(self) -> None:
-        self.wait_set.destroy_when_not_in_use()
-
 
 class LeanExecutor(SingleThreadedExecutor):
     """A single-threaded executor that waits once per batch of work (module docstring)."""
@@ -113,16 +110,16 @@ class LeanExecutor(SingleThreadedExecutor):
         nodes = self.get_nodes()
         key = self._key(nodes)
         if key != self._plan_key:
-            if self._plan is not None:
-                self._plan.destroy()
+            # the old wait set goes with its last reference (as rclpy's do): a thread still
+            # waiting on it holds one
             self._plan, self._plan_key = _Plan(self, nodes), key
         return self._plan
 
     def shutdown(self, timeout_sec=None) -> bool:
         done = super().shutdown(timeout_sec)
-        if self._plan is not None:
-            self._plan.destroy()
-            self._plan, self._plan_key = None, None
+        # dropped, not destroyed: shutdown may come from another thread while the spinning one
+        # waits on the wait set (destroying it then crashed the process, a CI run)
+        self._plan, self._plan_key = None, None
         return done
 
     # --- one wait and what was ready ----------------------------------------------------------
