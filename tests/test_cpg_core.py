@@ -318,3 +318,39 @@ def test_limiter_saturates_position_and_velocity_and_counts():
             assert np.all(np.abs(q - q_prev) <= limits.velocity_rad_s * dt + 1e-9)
         q_prev = q
     assert limiter.counters["position_saturated"] > 0 and limiter.counters["velocity_saturated"] > 0
+
+
+def test_limiter_holds_a_late_ticks_step_to_one_period_and_catches_up():
+    limits = arm_limits()
+    period = 0.01
+    limiter = CommandLimiter(limits, period_s=period)
+    v = np.full(len(limits.names), 2.0)  # a steady ramp at 2 rad/s, inside every joint's range
+    mid = (limits.lower_rad + limits.upper_rad) / 2
+    t, q_prev, dq_prev, sent = 0.0, None, None, []
+    ticks = [period] * 20 + [0.028] + [period] * 20  # one tick 18 ms late
+    for dt in ticks:
+        t += dt
+        q, dq, _ = limiter.apply(mid - 0.4 + v * t, v, dt)
+        if q_prev is not None:
+            allowed = np.maximum(np.abs(dq), np.abs(dq_prev)) * period + limiter.step_slack_rad
+            assert np.all(np.abs(q - q_prev) <= allowed + 1e-12)
+        q_prev, dq_prev = q, dq
+        sent.append(q - (mid - 0.4 + v * t))
+    lag = np.array(sent)
+    assert np.max(np.abs(lag[21])) > 0.0  # the late tick was held back ...
+    assert np.allclose(lag[-1], 0.0, atol=1e-12)  # ... and caught up within 20 ticks
+    assert limiter.counters["step_limited"] > 0
+
+
+def test_limiter_spreads_a_jump_of_the_target_over_ticks_without_a_period():
+    limits = arm_limits()
+    limiter = CommandLimiter(limits, period_s=0.01)
+    mid = (limits.lower_rad + limits.upper_rad) / 2
+    zero = np.zeros(len(limits.names))
+    limiter.apply(mid, zero, 0.01)
+    q, _, _ = limiter.apply(mid + 0.2, zero, 0.01)  # a 11.5 degree jump asked at rest
+    assert np.allclose(q - mid, limiter.step_slack_rad)
+    plain = CommandLimiter(limits)  # no period: only NAO's velocity limits
+    plain.apply(mid, zero, 0.01)
+    q, _, _ = plain.apply(mid + 0.02, zero, 0.01)
+    assert np.allclose(q - mid, 0.02)

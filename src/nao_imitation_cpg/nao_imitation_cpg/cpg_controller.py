@@ -95,7 +95,9 @@ class CpgController:
     first demonstrated sample; a script that uses it guards its main code with
     ``if __name__ == "__main__":``, as multiprocessing's spawn start requires);
     ``follower_gains``: None keeps the fitted network as it is after the take-over (the paper's
-    behaviour), else the follower's gains. Call :meth:`close` when done (ends the worker).
+    behaviour), else the follower's gains; ``command_period_s``: the period the commands are
+    meant to come at (the limiter holds a late tick's step to it, :mod:`limits`), None for no
+    such bound. Call :meth:`close` when done (ends the worker).
     """
 
     def __init__(
@@ -111,9 +113,10 @@ class CpgController:
         pass_through_delay_s: float = PASS_THROUGH_DELAY_S,
         log=print,
         warn=None,
+        command_period_s: float | None = None,
     ):
         self.names, self.limits = limits.names, limits
-        self.limiter = CommandLimiter(limits)
+        self.limiter = CommandLimiter(limits, period_s=command_period_s)
         self.learn_seconds, self.early_stop_periods = learn_seconds, early_stop_periods
         self.fitter, self.seed, self.gains, self.log = fitter, seed, gains, log
         self.warn = warn or log

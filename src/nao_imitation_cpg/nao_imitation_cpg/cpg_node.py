@@ -119,6 +119,7 @@ class CpgNode(Node):
             pass_through_delay_s=p["pass_through_delay_s"],
             log=self.get_logger().info,
             warn=self.get_logger().warning,
+            command_period_s=1.0 / p["rate_hz"],
         )
         for name in ("frequency_scale", "amplitude_scale"):
             self.ctl.set_scale(name, p[name])

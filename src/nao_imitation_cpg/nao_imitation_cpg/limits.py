@@ -11,6 +11,19 @@ Limits come from NAO's joint table, :func:`nao_description.joint_table.joint_spe
 
 with margin m (rad) and velocity fraction :math:`\\beta \\le 1`; the commanded velocity is clipped
 to :math:`\\pm\\beta\\dot q_\\max` and set to the actual step rate where the step was limited.
+
+Given the command period T (the node's nominal tick), a step is then never larger than what the
+commanded velocities allow in one period, plus a slack s:
+
+.. math::
+    |q^\\text{cmd}_t - q^\\text{cmd}_{t-1}| \\le
+    \\max(|\\dot q^\\text{cmd}_{t-1}|, |\\dot q^\\text{cmd}_t|)\\,T + s
+
+A tick that comes late (the scheduler, the VM) would otherwise carry the whole delay's motion
+in one step: in whole runs on the 2-core machine (17 Dec 2026, ``bench_run_timing.py``) 5-30
+steps per run after the take-over were 0.3-3.7 degrees over that bound, each at a tick 13-28 ms
+after the one before. The part held back is caught up over the next ticks, at up to s per
+tick beyond the velocity (0.5 degrees by default: within the 1 degree the run benchmark allows).
 """
 
 from __future__ import annotations
@@ -20,7 +33,10 @@ import numpy as np
 from nao_description.joint_command import JointLimits
 from nao_description.joint_table import arm_joint_names
 
-__all__ = ["CommandLimiter", "arm_limits"]
+__all__ = ["CommandLimiter", "STEP_SLACK_RAD", "arm_limits"]
+
+#: How much a command's step may exceed what its velocity allows in one period [rad].
+STEP_SLACK_RAD = float(np.radians(0.5))
 
 
 def arm_limits(names=None) -> JointLimits:
@@ -32,19 +48,27 @@ class CommandLimiter:
     """Saturates position and velocity; ``counters`` counts saturated joint-samples."""
 
     def __init__(
-        self, limits: JointLimits, margin_rad: float = 0.01, velocity_fraction: float = 1.0
+        self,
+        limits: JointLimits,
+        margin_rad: float = 0.01,
+        velocity_fraction: float = 1.0,
+        period_s: float | None = None,
+        step_slack_rad: float = STEP_SLACK_RAD,
     ):
         self.limits = limits
+        self.period_s, self.step_slack_rad = period_s, float(step_slack_rad)
         self.lower = limits.lower_rad + margin_rad
         self.upper = limits.upper_rad - margin_rad
         self.v_max = limits.velocity_rad_s * velocity_fraction
         self.previous: np.ndarray | None = None
-        self.counters = {"position_saturated": 0, "velocity_saturated": 0}
+        self.previous_velocity = np.zeros(len(limits.names))
+        self.counters = {"position_saturated": 0, "velocity_saturated": 0, "step_limited": 0}
 
     def reset(self, position_rad=None) -> None:
         self.previous = (
             None if position_rad is None else np.clip(position_rad, self.lower, self.upper)
         )
+        self.previous_velocity = np.zeros(len(self.limits.names))
 
     def apply(self, position_rad, velocity_rad_s, dt_s: float):
         """(position, velocity, n_saturated) inside the limits for one step of ``dt_s``."""
@@ -57,12 +81,21 @@ class CommandLimiter:
         dq = np.clip(dq, -self.v_max, self.v_max)
         if self.previous is not None:
             step = q_lim - self.previous
+            if self.period_s is not None:  # first: no step beyond what the velocities allow
+                allowed = (
+                    np.maximum(np.abs(dq), np.abs(self.previous_velocity)) * self.period_s
+                    + self.step_slack_rad
+                )
+                jump = np.abs(step) > allowed
+                step = np.where(jump, np.clip(step, -allowed, allowed), step)
+                self.counters["step_limited"] += int(jump.sum())
             max_step = self.v_max * dt_s
             too_fast = np.abs(step) > max_step
-            q_lim = np.where(too_fast, self.previous + np.clip(step, -max_step, max_step), q_lim)
+            step = np.where(too_fast, np.clip(step, -max_step, max_step), step)
             dq = np.where(too_fast, np.sign(step) * self.v_max, dq)
             vel_sat |= too_fast
-        self.previous = q_lim
+            q_lim = np.where(step != q_lim - self.previous, self.previous + step, q_lim)
+        self.previous, self.previous_velocity = q_lim, dq
         self.counters["position_saturated"] += int(pos_sat.sum())
         self.counters["velocity_saturated"] += int(vel_sat.sum())
         return q_lim, dq, int(pos_sat.sum() + vel_sat.sum())
