@@ -44,6 +44,29 @@ from nao_imitation_ik.train_anfis import held_out_targets  # noqa: E402
 SCHEDULING = "fifo:26"
 WARM_UP_FRAMES = 20  # sent first, their round trips reported apart
 
+# A node of the same shape as anfis_ik that solves nothing: each wrist target comes back as an
+# empty JointState with its stamp, on imitation/joint_targets. Its round trip is what the
+# machine's middleware and executors cost on their own, the floor of anfis_ik's.
+ECHO_NODE = """
+import sys
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from nao_common.node_main import run_node
+from nao_common.ros_streams import STREAM_PUBLISHER, STREAM_SUBSCRIPTION
+class Echo(Node):
+    def __init__(self):
+        super().__init__("anfis_ik_echo")
+        self.pub = self.create_publisher(
+            JointState, "imitation/joint_targets", 100, event_callbacks=STREAM_PUBLISHER)
+        for topic in ("left_wrist/target", "right_wrist/target"):
+            self.create_subscription(
+                PoseStamped, topic, self.on_wrist, 100, event_callbacks=STREAM_SUBSCRIPTION)
+    def on_wrist(self, msg):
+        self.pub.publish(JointState(header=msg.header))
+sys.exit(run_node(Echo, "anfis_ik_echo"))
+"""
+
 RACING = ROOT.parent / "shared" / "data" / "mocap" / "racing_full.c3d"
 DEMOS = ROOT / "src" / "nao_imitation_ik" / "nao_imitation_ik" / "demos"
 SIDES = ("L", "R")
@@ -185,11 +208,12 @@ def node_latency(
     n_frames: int = 600,
     label: str = "random held-out targets",
     refine_iterations: int = DEFAULT_REFINE_ITERATIONS,
+    echo: bool = False,
 ) -> None:
-    """Start anfis_ik with ``refine_iterations``, publish frame pairs of ``targets`` (per arm:
-    wrist (N, 3), elbow (N, 3) or None) at 100 Hz, each arm's wrist then its elbow target (as
-    marker_replay), read the node's processing latency from diagnostics and measure the round
-    trip target -> joint_targets here."""
+    """Start anfis_ik with ``refine_iterations`` (``echo``: :data:`ECHO_NODE` instead), publish
+    frame pairs of ``targets`` (per arm: wrist (N, 3), elbow (N, 3) or None) at 100 Hz, each
+    arm's wrist then its elbow target (as marker_replay), read the node's processing latency
+    from diagnostics and measure the round trip target -> joint_targets here."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
@@ -208,15 +232,15 @@ def node_latency(
         NAO_SCHEDULING=SCHEDULING,
         OPENBLAS_NUM_THREADS="1",
     )
+    command = ["-c", ECHO_NODE] if echo else [
+        "-c",
+        "from nao_imitation_ik.anfis_ik_node import main; main()",
+        "--ros-args",
+        "-p",
+        f"refine_iterations:={refine_iterations}",
+    ]
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            "from nao_imitation_ik.anfis_ik_node import main; main()",
-            "--ros-args",
-            "-p",
-            f"refine_iterations:={refine_iterations}",
-        ],
+        [sys.executable, *command],
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -289,6 +313,13 @@ def node_latency(
         proc.send_signal(subprocess.signal.SIGINT)
         proc.wait(10)
     rt, first = 1e3 * np.array(round_trip), 1e3 * np.array(warm_up or [np.nan])
+    if echo:
+        print(
+            f"  echo node (the same topics, no IK: the floor), {n_frames} frame pairs at 100 Hz "
+            f"({label}): round trip over DDS p50 {np.median(rt):.2f} ms, p99 "
+            f"{np.percentile(rt, 99):.2f} ms, max {rt.max():.2f} ms ({len(rt)} received)"
+        )
+        return
     print(
         f"  anfis_ik node (refine_iterations {refine_iterations}), {n_frames} frame pairs at "
         f"100 Hz ({label}): processing latency "
@@ -454,6 +485,8 @@ def speed(solvers, held_out, seed: int, no_node: bool) -> None:
     for label, stream in streams.items():
         stream_latency(solvers, stream, label)
     if not no_node:
+        label = "karate demo as replayed with elbow targets"
+        node_latency(streams[label], label=label, echo=True)
         for label, stream in streams.items():
             node_latency(stream, label=label)
         label = "karate demo as replayed with elbow targets"  # the node's default: pure ANFIS
