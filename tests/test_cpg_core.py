@@ -342,13 +342,13 @@ def test_limiter_holds_a_late_ticks_step_to_one_period_and_catches_up():
     assert limiter.counters["step_limited"] > 0
 
 
-def test_limiter_spreads_a_jump_of_the_target_over_ticks_without_a_period():
+def test_limiter_spreads_a_jump_of_the_target_over_ticks_only_given_a_period():
     limits = arm_limits()
     limiter = CommandLimiter(limits, period_s=0.01)
     mid = (limits.lower_rad + limits.upper_rad) / 2
     zero = np.zeros(len(limits.names))
     limiter.apply(mid, zero, 0.01)
-    q, _, _ = limiter.apply(mid + 0.2, zero, 0.01)  # a 11.5 degree jump asked at rest
+    q, _, _ = limiter.apply(mid + 0.2, zero, 0.01)  # an 11.5 degree jump asked at rest
     assert np.allclose(q - mid, limiter.step_slack_rad)
     plain = CommandLimiter(limits)  # no period: only NAO's velocity limits
     plain.apply(mid, zero, 0.01)

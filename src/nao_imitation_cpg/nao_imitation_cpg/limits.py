@@ -81,20 +81,21 @@ class CommandLimiter:
         dq = np.clip(dq, -self.v_max, self.v_max)
         if self.previous is not None:
             step = q_lim - self.previous
+            held = np.zeros(step.shape, dtype=bool)  # joints whose step is cut short
             if self.period_s is not None:  # first: no step beyond what the velocities allow
                 allowed = (
                     np.maximum(np.abs(dq), np.abs(self.previous_velocity)) * self.period_s
                     + self.step_slack_rad
                 )
-                jump = np.abs(step) > allowed
-                step = np.where(jump, np.clip(step, -allowed, allowed), step)
-                self.counters["step_limited"] += int(jump.sum())
+                held = np.abs(step) > allowed
+                step = np.where(held, np.clip(step, -allowed, allowed), step)
+                self.counters["step_limited"] += int(held.sum())
             max_step = self.v_max * dt_s
             too_fast = np.abs(step) > max_step
             step = np.where(too_fast, np.clip(step, -max_step, max_step), step)
             dq = np.where(too_fast, np.sign(step) * self.v_max, dq)
             vel_sat |= too_fast
-            q_lim = np.where(step != q_lim - self.previous, self.previous + step, q_lim)
+            q_lim = np.where(held | too_fast, self.previous + step, q_lim)
         self.previous, self.previous_velocity = q_lim, dq
         self.counters["position_saturated"] += int(pos_sat.sum())
         self.counters["velocity_saturated"] += int(vel_sat.sum())
