@@ -232,13 +232,17 @@ def node_latency(
         NAO_SCHEDULING=SCHEDULING,
         OPENBLAS_NUM_THREADS="1",
     )
-    command = ["-c", ECHO_NODE] if echo else [
-        "-c",
-        "from nao_imitation_ik.anfis_ik_node import main; main()",
-        "--ros-args",
-        "-p",
-        f"refine_iterations:={refine_iterations}",
-    ]
+    command = (
+        ["-c", ECHO_NODE]
+        if echo
+        else [
+            "-c",
+            "from nao_imitation_ik.anfis_ik_node import main; main()",
+            "--ros-args",
+            "-p",
+            f"refine_iterations:={refine_iterations}",
+        ]
+    )
     proc = subprocess.Popen(
         [sys.executable, *command],
         env=env,
