@@ -354,3 +354,19 @@ def test_limiter_spreads_a_jump_of_the_target_over_ticks_only_given_a_period():
     plain.apply(mid, zero, 0.01)
     q, _, _ = plain.apply(mid + 0.02, zero, 0.01)
     assert np.allclose(q - mid, 0.02)
+
+
+def test_catching_up_at_the_velocity_limit_is_the_step_rule_not_saturation():
+    limits = arm_limits()
+    period = 0.005
+    limiter = CommandLimiter(limits, period_s=period)
+    v = 0.9 * limits.velocity_rad_s  # asked: inside NAO's speed, all the way
+    low = limits.lower_rad + 0.05
+    t = 0.0
+    for dt in [period] * 5 + [0.012] + [period] * 20:  # one tick 7 ms late
+        t += dt
+        q, dq, n_saturated = limiter.apply(low + v * t, v, dt)
+        assert n_saturated == 0  # the motion asked never exceeds NAO's speed
+    assert limiter.counters["velocity_saturated"] == 0
+    assert limiter.counters["step_limited"] > 1  # held at the late tick, caught up at v_max
+    assert np.allclose(q, low + v * t)  # and caught up

@@ -60,7 +60,8 @@ class CommandLimiter:
         self.lower = limits.lower_rad + margin_rad
         self.upper = limits.upper_rad - margin_rad
         self.v_max = limits.velocity_rad_s * velocity_fraction
-        self.previous: np.ndarray | None = None
+        self.previous: np.ndarray | None = None  # the last command sent
+        self.previous_asked: np.ndarray | None = None  # the last position asked (within range)
         self.previous_velocity = np.zeros(len(limits.names))
         self.counters = {"position_saturated": 0, "velocity_saturated": 0, "step_limited": 0}
 
@@ -68,6 +69,7 @@ class CommandLimiter:
         self.previous = (
             None if position_rad is None else np.clip(position_rad, self.lower, self.upper)
         )
+        self.previous_asked = self.previous
         self.previous_velocity = np.zeros(len(self.limits.names))
 
     def apply(self, position_rad, velocity_rad_s, dt_s: float):
@@ -79,6 +81,7 @@ class CommandLimiter:
         dq = np.where(pos_sat, 0.0, dq)
         vel_sat = np.abs(dq) > self.v_max
         dq = np.clip(dq, -self.v_max, self.v_max)
+        asked = q_lim
         if self.previous is not None:
             step = q_lim - self.previous
             held = np.zeros(step.shape, dtype=bool)  # joints whose step is cut short
@@ -89,14 +92,17 @@ class CommandLimiter:
                 )
                 held = np.abs(step) > allowed
                 step = np.where(held, np.clip(step, -allowed, allowed), step)
-                self.counters["step_limited"] += int(held.sum())
             max_step = self.v_max * dt_s
             too_fast = np.abs(step) > max_step
             step = np.where(too_fast, np.clip(step, -max_step, max_step), step)
             dq = np.where(too_fast, np.sign(step) * self.v_max, dq)
-            vel_sat |= too_fast
-            q_lim = np.where(held | too_fast, self.previous + step, q_lim)
-        self.previous, self.previous_velocity = q_lim, dq
+            # NAO's speed is exceeded where the motion asked is too fast; a step cut short only
+            # because it catches up on a held-back one is the step rule's, not saturation
+            cut, beyond = held | too_fast, np.abs(asked - self.previous_asked) > max_step
+            vel_sat |= cut & beyond
+            self.counters["step_limited"] += int((cut & ~beyond).sum())
+            q_lim = np.where(cut, self.previous + step, q_lim)
+        self.previous, self.previous_asked, self.previous_velocity = q_lim, asked, dq
         self.counters["position_saturated"] += int(pos_sat.sum())
         self.counters["velocity_saturated"] += int(vel_sat.sum())
         return q_lim, dq, int(pos_sat.sum() + vel_sat.sum())
