@@ -24,6 +24,8 @@ in one step: in whole runs on the 2-core machine (17 Dec 2026, ``bench_run_timin
 steps per run after the take-over were 0.3-3.7 degrees over that bound, each at a tick 13-28 ms
 after the one before. The part held back is caught up over the next ticks, at up to s per
 tick beyond the velocity (0.5 degrees by default: within the 1 degree the run benchmark allows).
+A step cut while it catches up counts as the step rule's (``step_limited``), not as velocity
+saturation: that counts where the motion asked is itself faster than NAO.
 """
 
 from __future__ import annotations
