@@ -331,9 +331,11 @@ def test_limiter_holds_a_late_ticks_step_to_one_period_and_catches_up():
     for dt in ticks:
         t += dt
         q, dq, _ = limiter.apply(mid - 0.4 + v * t, v, dt)
-        if q_prev is not None:
-            allowed = np.maximum(np.abs(dq), np.abs(dq_prev)) * period + limiter.step_slack_rad
-            assert np.all(np.abs(q - q_prev) <= allowed + 1e-12)
+        if q_prev is not None:  # the run benchmark's bound: one period's motion plus 1 degree
+            allowed = np.maximum(np.abs(dq), np.abs(dq_prev)) * period + np.radians(1.0)
+            assert np.all(np.abs(q - q_prev) <= allowed)
+            if dt > period:  # the late tick itself: one period's motion plus the slack
+                assert np.allclose(np.abs(q - q_prev), v * period + limiter.step_slack_rad)
         q_prev, dq_prev = q, dq
         sent.append(q - (mid - 0.4 + v * t))
     lag = np.array(sent)
@@ -370,3 +372,19 @@ def test_catching_up_at_the_velocity_limit_is_the_step_rule_not_saturation():
     assert limiter.counters["velocity_saturated"] == 0
     assert limiter.counters["step_limited"] > 1  # held at the late tick, caught up at v_max
     assert np.allclose(q, low + v * t)  # and caught up
+
+
+def test_a_loop_running_slow_for_a_while_is_followed_not_held_back():
+    limits = arm_limits()
+    limiter = CommandLimiter(limits, period_s=0.01)
+    mid = (limits.lower_rad + limits.upper_rad) / 2
+    amplitude, omega = 0.3, 2 * np.pi * 1.0
+    t, worst = 0.0, 0.0
+    for k in range(300):  # 1 Hz, every tick 13 ms apart: the loop slow, not one tick late
+        t += 0.013
+        q, _, _ = limiter.apply(
+            mid + amplitude * np.sin(omega * t), amplitude * omega * np.cos(omega * t), 0.013
+        )
+        if k > 30:
+            worst = max(worst, np.max(np.abs(q - (mid + amplitude * np.sin(omega * t)))))
+    assert worst < np.radians(0.1)  # the commands stay on the motion asked

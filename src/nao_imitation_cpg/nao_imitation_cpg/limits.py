@@ -24,8 +24,12 @@ in one step: in whole runs on the 2-core machine (17 Dec 2026, ``bench_run_timin
 steps per run after the take-over were 0.3-3.7 degrees over that bound, each at a tick 13-28 ms
 after the one before. The part held back is caught up over the next ticks, at up to s per
 tick beyond the velocity (0.5 degrees by default: within the 1 degree the run benchmark allows).
-A step cut while it catches up counts as the step rule's (``step_limited``), not as velocity
-saturation: that counts where the motion asked is itself faster than NAO.
+Where the loop runs slow for a while, T is the ticks' recent mean interval where that is longer
+(an exponential mean over about 20 ticks, each counted up to 2 periods). With the nominal
+period alone, a loop starved to 233 ticks in 3 s (a CI run, 18 Dec 2026) kept its commands
+behind the network: their amplitude was 0.653 of the fit's, where 0.7 was set. A step cut
+while it catches up counts as the step rule's (``step_limited``), not as velocity saturation:
+that counts where the motion asked is itself faster than NAO.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ __all__ = ["CommandLimiter", "STEP_SLACK_RAD", "arm_limits"]
 
 #: How much a command's step may exceed what its velocity allows in one period [rad].
 STEP_SLACK_RAD = float(np.radians(0.5))
+#: Weight of each tick's interval in the recent mean interval (about the last 20 ticks).
+MEAN_DT_WEIGHT = 0.05
 
 
 def arm_limits(names=None) -> JointLimits:
@@ -59,6 +65,7 @@ class CommandLimiter:
     ):
         self.limits = limits
         self.period_s, self.step_slack_rad = period_s, float(step_slack_rad)
+        self.mean_dt_s = period_s  # the ticks' recent mean interval (see apply)
         self.lower = limits.lower_rad + margin_rad
         self.upper = limits.upper_rad - margin_rad
         self.v_max = limits.velocity_rad_s * velocity_fraction
@@ -88,10 +95,17 @@ class CommandLimiter:
             step = q_lim - self.previous
             held = np.zeros(step.shape, dtype=bool)  # joints whose step is cut short
             if self.period_s is not None:  # first: no step beyond what the velocities allow
+                # over one period, or over the ticks' recent mean interval where the loop runs
+                # slow for a while: a late tick is spread, a slow loop is followed (one tick
+                # counts for at most two periods, so a single late one moves the mean by
+                # 0.05 T at most, v_max 0.05 T under the slack)
                 allowed = (
-                    np.maximum(np.abs(dq), np.abs(self.previous_velocity)) * self.period_s
+                    np.maximum(np.abs(dq), np.abs(self.previous_velocity))
+                    * max(self.period_s, self.mean_dt_s)
                     + self.step_slack_rad
                 )
+                interval = min(dt_s, 2 * self.period_s)
+                self.mean_dt_s += MEAN_DT_WEIGHT * (interval - self.mean_dt_s)
                 held = np.abs(step) > allowed
                 step = np.where(held, np.clip(step, -allowed, allowed), step)
             max_step = self.v_max * dt_s
