@@ -489,12 +489,12 @@ def speed(solvers, held_out, seed: int, no_node: bool) -> None:
     for label, stream in streams.items():
         stream_latency(solvers, stream, label)
     if not no_node:
-        label = "karate demo as replayed with elbow targets"
-        node_latency(streams[label], label=label, echo=True)
+        karate_label = "karate demo as replayed with elbow targets"
+        node_latency(streams[karate_label], label=karate_label, echo=True)  # the floor, first
         for label, stream in streams.items():
             node_latency(stream, label=label)
-        label = "karate demo as replayed with elbow targets"  # the node's default: pure ANFIS
-        node_latency(streams[label], label=label, refine_iterations=0)
+        # the node's default: pure ANFIS
+        node_latency(streams[karate_label], label=karate_label, refine_iterations=0)
 
 
 if __name__ == "__main__":

@@ -96,9 +96,9 @@ class CommandLimiter:
             held = np.zeros(step.shape, dtype=bool)  # joints whose step is cut short
             if self.period_s is not None:  # first: no step beyond what the velocities allow
                 # over one period, or over the ticks' recent mean interval where the loop runs
-                # slow for a while: a late tick is spread, a slow loop is followed (one tick
-                # counts for at most two periods, so a single late one moves the mean by
-                # 0.05 T at most, v_max 0.05 T under the slack)
+                # slow for a while: a late tick is spread, a slow loop is followed (a tick
+                # counts for at most two periods, so a single late one moves the mean by at
+                # most 0.05 T: v_max 0.05 T is 0.24 degrees at 100 Hz, under the slack)
                 allowed = (
                     np.maximum(np.abs(dq), np.abs(self.previous_velocity))
                     * max(self.period_s, self.mean_dt_s)
