@@ -388,3 +388,24 @@ def test_a_loop_running_slow_for_a_while_is_followed_not_held_back():
         if k > 30:
             worst = max(worst, np.max(np.abs(q - (mid + amplitude * np.sin(omega * t)))))
     assert worst < np.radians(0.1)  # the commands stay on the motion asked
+
+
+def test_a_catch_up_cut_at_nao_speed_does_not_run_on_at_nao_speed():
+    # a timer on a fixed schedule: a tick 8 ms late, the next 2 ms after it, then on time
+    limits = arm_limits()
+    period = 0.01
+    limiter = CommandLimiter(limits, period_s=period)
+    v = 0.55 * limits.velocity_rad_s  # a ramp at about half NAO's speed
+    low = limits.lower_rad + 0.05
+    t, q_prev, rates = 0.0, None, []
+    for dt in [period] * 10 + [0.018, 0.002] + [period] * 20:
+        t += dt
+        q, _, _ = limiter.apply(low + v * t, v, dt)
+        if q_prev is not None:
+            rates.append(np.abs(q - q_prev) / max(dt, period))
+        q_prev = q
+    rates = np.array(rates)
+    # the early tick is cut at NAO's speed; after it, the lag is caught up at the slack per tick
+    # beyond the motion's own speed, never at NAO's
+    assert np.all(rates[11:] <= v + limiter.step_slack_rad / period + 1e-9)
+    assert np.allclose(q, low + v * t)  # caught up

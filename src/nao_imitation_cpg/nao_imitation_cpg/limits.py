@@ -71,6 +71,7 @@ class CommandLimiter:
         self.v_max = limits.velocity_rad_s * velocity_fraction
         self.previous: np.ndarray | None = None  # the last command sent
         self.previous_asked: np.ndarray | None = None  # the last position asked (within range)
+        # the last velocity asked (within NAO's speed), not the one sent: see apply
         self.previous_velocity = np.zeros(len(limits.names))
         self.counters = {"position_saturated": 0, "velocity_saturated": 0, "step_limited": 0}
 
@@ -90,7 +91,7 @@ class CommandLimiter:
         dq = np.where(pos_sat, 0.0, dq)
         vel_sat = np.abs(dq) > self.v_max
         dq = np.clip(dq, -self.v_max, self.v_max)
-        asked = q_lim
+        asked, asked_velocity = q_lim, dq
         if self.previous is not None:
             step = q_lim - self.previous
             held = np.zeros(step.shape, dtype=bool)  # joints whose step is cut short
@@ -118,7 +119,12 @@ class CommandLimiter:
             vel_sat |= cut & beyond
             self.counters["step_limited"] += int((cut & ~beyond).sum())
             q_lim = np.where(cut, self.previous + step, q_lim)
-        self.previous, self.previous_asked, self.previous_velocity = q_lim, asked, dq
+        # the allowance of the next step counts the velocity asked, not the one sent: a step cut
+        # at NAO's speed sends v_max, and counting that let a catch-up run on at NAO's speed
+        # (a tick just after a late one is cut at v_max, and the ticks after it then moved at
+        # 8.27 rad/s where the movement asked 4.5: test_cpg_node in a CI run, 23 Dec 2026)
+        self.previous, self.previous_asked = q_lim, asked
+        self.previous_velocity = asked_velocity
         self.counters["position_saturated"] += int(pos_sat.sum())
         self.counters["velocity_saturated"] += int(vel_sat.sum())
         return q_lim, dq, int(pos_sat.sum() + vel_sat.sum())
