@@ -409,3 +409,20 @@ def test_a_catch_up_cut_at_nao_speed_does_not_run_on_at_nao_speed():
     # beyond the motion's own speed, never at NAO's
     assert np.all(rates[11:] <= v + limiter.step_slack_rad / period + 1e-9)
     assert np.allclose(q, low + v * t)  # caught up
+
+
+def test_a_slow_loop_is_followed_only_within_the_run_benchmarks_step_bound():
+    limits = arm_limits()
+    period = 0.01
+    limiter = CommandLimiter(limits, period_s=period)
+    v = np.full(len(limits.names), 3.0)
+    low = limits.lower_rad + 0.02
+    t, q_prev = 0.0, None
+    for _ in range(40):  # every tick 20 ms apart: the mean interval goes to 2 periods
+        t += 0.02
+        q, dq, _ = limiter.apply(np.minimum(low + v * t, limits.upper_rad - 0.02), v, 0.02)
+        if q_prev is not None:
+            assert np.all(np.abs(q - q_prev) <= v * period + np.radians(1.0))
+        q_prev = q
+    assert limiter.mean_dt_s > 1.8 * period
+    assert limiter.counters["step_limited"] > 0  # the ceiling held it back

@@ -27,7 +27,11 @@ tick beyond the velocity (0.5 degrees by default: within the 1 degree the run be
 Where the loop runs slow for a while, T is the ticks' recent mean interval where that is longer
 (an exponential mean over about 20 ticks, each counted up to 2 periods). With the nominal
 period alone, a loop starved to 233 ticks in 3 s (a CI run, 18 Dec 2026) kept its commands
-behind the network: their amplitude was 0.653 of the fit's, where 0.7 was set. A step cut
+behind the network: their amplitude was 0.653 of the fit's, where 0.7 was set. The mean's
+share never takes a step beyond the velocities' motion over one nominal period plus 0.95
+degrees (one whole run of three, 23 Dec 2026, had a step 0.07 degrees over the benchmark's
+1 degree while its loop ran slow): a loop 30 % slow is followed up to 5.5 rad/s. The speed
+counted is the velocity asked, not the one sent after a cut at NAO's speed. A step cut
 while it catches up counts as the step rule's (``step_limited``), not as velocity saturation:
 that counts where the motion asked is itself faster than NAO.
 """
@@ -39,10 +43,13 @@ import numpy as np
 from nao_description.joint_command import JointLimits
 from nao_description.joint_table import arm_joint_names
 
-__all__ = ["CommandLimiter", "STEP_SLACK_RAD", "arm_limits"]
+__all__ = ["CommandLimiter", "STEP_CEILING_RAD", "STEP_SLACK_RAD", "arm_limits"]
 
 #: How much a command's step may exceed what its velocity allows in one period [rad].
 STEP_SLACK_RAD = float(np.radians(0.5))
+#: What a step may never exceed beyond the velocities' motion over one nominal period [rad]:
+#: the run benchmark's bound is 1 degree, and a loop slow for a while (below) stays under it.
+STEP_CEILING_RAD = float(np.radians(0.95))
 #: Weight of each tick's interval in the recent mean interval (about the last 20 ticks).
 MEAN_DT_WEIGHT = 0.05
 
@@ -100,10 +107,10 @@ class CommandLimiter:
                 # slow for a while: a late tick is spread, a slow loop is followed (a tick
                 # counts for at most two periods, so a single late one moves the mean by at
                 # most 0.05 T: v_max 0.05 T is 0.24 degrees at 100 Hz, under the slack)
-                allowed = (
-                    np.maximum(np.abs(dq), np.abs(self.previous_velocity))
-                    * max(self.period_s, self.mean_dt_s)
-                    + self.step_slack_rad
+                speed = np.maximum(np.abs(dq), np.abs(self.previous_velocity))
+                allowed = np.minimum(
+                    speed * max(self.period_s, self.mean_dt_s) + self.step_slack_rad,
+                    speed * self.period_s + STEP_CEILING_RAD,
                 )
                 interval = min(dt_s, 2 * self.period_s)
                 self.mean_dt_s += MEAN_DT_WEIGHT * (interval - self.mean_dt_s)
