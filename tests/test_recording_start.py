@@ -204,3 +204,77 @@ def test_ros2lite_stops_quietly_on_sigterm_and_sigint(ros_graph, rclpy_node):
         assert said in out, (command, out[-500:])
         assert "Traceback" not in err and "Exception" not in err, err
         spin_until(rclpy_node, lambda: pub.get_subscription_count() == 0, 10)
+
+
+def _one_topic_bag(path, topic, n):
+    with BagWriter(path) as writer:
+        writer.add_topic(topic, "std_msgs/msg/String", [QosProfile()])
+        for i in range(n):
+            t_ns = 1_000_000_000 + i * 10_000_000
+            data = bytes(
+                TYPESTORE.serialize_cdr(
+                    TYPESTORE.types["std_msgs/msg/String"](data=f"m{i}"), "std_msgs/msg/String"
+                )
+            )
+            writer.write(topic, data, t_ns, t_ns)
+
+
+def test_a_replay_waits_for_a_link_of_the_chain_it_does_not_publish(
+    ros_graph, rclpy_node, tmp_path
+):
+    """The launch scripts' gate in the replaying node: a link downstream of it (here
+    chain/out=linker, a topic bag_play does not play) must be there before the first message."""
+    from rclpy.node import Node
+
+    bag = tmp_path / "chain.mcap"
+    _one_topic_bag(bag, "/chain/in", 50)
+    seen = []
+    rclpy_node.create_subscription(String, "chain/in", lambda m: seen.append(m.data), 100)
+    play = ros_graph.start(
+        "nao_bag_tools",
+        "bag_play",
+        params={
+            "bag": str(bag),
+            "start_delay_s": 0.0,
+            "wait_for_nodes": [rclpy_node.get_name()],
+            "wait_for_links": ["chain/out=linker"],
+            "wait_timeout_s": 120.0,
+        },
+    )
+    play_figures = _diagnostics(rclpy_node, "bag_play")
+    assert spin_until(rclpy_node, lambda: play_figures.get("state") == "waiting", 40), (
+        ros_graph.log(play)
+    )
+    spin_until(rclpy_node, lambda: False, 2.0)
+    assert seen == [], "the replay started before the link chain/out=linker was there"
+    linker = Node("linker", context=rclpy_node.context)
+    try:
+        linker.create_subscription(String, "chain/out", lambda m: None, 10)
+        assert spin_until(rclpy_node, lambda: len(seen) == 50, 40), (seen, ros_graph.log(play))
+        assert play.wait(30) == 0, ros_graph.log(play)
+    finally:
+        linker.destroy_node()
+    assert seen == [f"m{i}" for i in range(50)]
+
+
+def test_a_replay_whose_link_never_comes_gives_up_naming_it(ros_graph, rclpy_node, tmp_path):
+    bag = tmp_path / "alone.mcap"
+    _one_topic_bag(bag, "/chain/in", 5)
+    seen = []
+    rclpy_node.create_subscription(String, "chain/in", lambda m: seen.append(m.data), 100)
+    play = ros_graph.start(
+        "nao_bag_tools",
+        "bag_play",
+        params={
+            "bag": str(bag),
+            "start_delay_s": 0.0,
+            "wait_for_links": ["chain/out=nobody,linker"],
+            "wait_timeout_s": 3.0,
+        },
+    )
+    assert play.wait(60) == 1, ros_graph.log(play)
+    log = ros_graph.log(play)
+    assert "still missing after 3 s" in log, log
+    assert "nobody subscribed to /chain/out" in log and "linker subscribed to /chain/out" in log
+    spin_until(rclpy_node, lambda: False, 0.5)
+    assert seen == []  # nothing played

@@ -10,8 +10,10 @@ import pytest
 from nao_common.readiness import (
     Requirement,
     RequirementError,
+    missing_links,
     missing_listeners,
     names_node,
+    parse_link,
     parse_requirements,
 )
 from nao_imitation_bringup.demo_schedule import EVENTS, schedule_events
@@ -71,6 +73,34 @@ def test_missing_listeners_until_every_required_node_is_served():
     # a reader of another node that never matches (incompatible QoS) is not waited for
     matched["/mocap/markers"] = 1
     assert missing_listeners(reqs, everyone, matched) == []
+
+
+def test_links_of_the_chain_name_who_is_not_subscribed_yet():
+    assert parse_link(" cpg/joint_commands = mujoco_bridge, recorder ") == (
+        "cpg/joint_commands",
+        ("mujoco_bridge", "recorder"),
+    )
+    for bad in ("cpg/joint_commands", "=recorder", "cpg/joint_commands=", "t= , "):
+        with pytest.raises(RequirementError, match="TOPIC=NODE"):
+            parse_link(bad)
+    links = [
+        ("/cpg/joint_commands", ("mujoco_bridge", "recorder")),
+        ("/joint_states", ("recorder",)),
+    ]
+    assert missing_links(links, {}) == [
+        "mujoco_bridge subscribed to /cpg/joint_commands",
+        "recorder subscribed to /cpg/joint_commands",
+        "recorder subscribed to /joint_states",
+    ]
+    # a plain name is that node in any namespace; a fully qualified one, only there
+    seen = {"/cpg/joint_commands": ["/mujoco_bridge", "/nao2/recorder"], "/joint_states": []}
+    assert missing_links(links, seen) == ["recorder subscribed to /joint_states"]
+    qualified = [("/joint_states", ("/recorder",))]
+    assert missing_links(qualified, {"/joint_states": ["/nao2/recorder"]}) == [
+        "/recorder subscribed to /joint_states"
+    ]
+    seen["/joint_states"] = ["/recorder"]
+    assert missing_links(links, seen) == []
 
 
 def test_a_lagging_stream_is_solved_and_a_wrong_clock_refused():

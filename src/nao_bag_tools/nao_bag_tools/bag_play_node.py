@@ -26,8 +26,8 @@ from nao_bag_tools.ros_message_class import message_class
 from nao_bag_tools.rosbag_mcap import BagError, iter_bag_messages, read_bag_info
 from nao_common.diagnostics import NodeDiagnostics
 from nao_common.node_main import run_node
-from nao_common.parameters import Param, declare_parameters
-from nao_common.readiness import RequirementError
+from nao_common.parameters import WAIT_FOR_LINKS, WAIT_TIMEOUT_S, Param, declare_parameters
+from nao_common.readiness import ListenersMissing, RequirementError
 from nao_common.ros_readiness import ListenerGate
 from nao_common.ros_streams import STREAM_HISTORY_DEPTH, STREAM_PUBLISHER
 
@@ -88,6 +88,8 @@ PARAMS = (
         "on those (empty: wait for no one).",
         read_only=True,
     ),
+    WAIT_FOR_LINKS,
+    WAIT_TIMEOUT_S,
 )
 #: How often the listeners are checked while waiting for them [s].
 GATE_PERIOD_S = 0.02
@@ -113,10 +115,14 @@ class BagPlayNode(Node):
         }
         try:
             self.gate = ListenerGate(
-                self, self.publishers_by_topic, [s for s in p["wait_for_nodes"] or () if s.strip()]
+                self,
+                self.publishers_by_topic,
+                [s for s in p["wait_for_nodes"] or () if s.strip()],
+                [link for link in p["wait_for_links"] or () if link.strip()],
+                p["wait_timeout_s"],
             )
         except RequirementError as err:
-            raise ValueError(f"parameter wait_for_nodes: {err}") from err
+            raise ValueError(f"parameter wait_for_nodes or wait_for_links: {err}") from err
         self.clock_pub = self.create_publisher(Clock, "clock", 10) if p["publish_clock"] else None
         self.diag = NodeDiagnostics(self)
         self.diag.set("bag", p["bag"])
@@ -154,7 +160,15 @@ class BagPlayNode(Node):
     def _start_once(self):
         # after start_delay_s, so subscribers have discovered the new publishers, and once the
         # required listeners have matched
-        if self._steady.now().nanoseconds < self._start_after_ns or self.gate.missing():
+        if self._steady.now().nanoseconds < self._start_after_ns:
+            return
+        try:
+            if not self.gate.check():
+                return
+        except ListenersMissing as err:
+            self.start_timer.cancel()
+            self.diag.state, self.diag.error = "gave_up", str(err)
+            self.done.set_exception(err)
             return
         self.start_timer.cancel()
         self.diag.state = "playing"
@@ -201,7 +215,7 @@ def play_to_end(node: BagPlayNode) -> int:
         if node.done.done():
             stats = node.done.result()  # re-raises what stopped the playback
             node.get_logger().info(f"played {stats.published} messages in {stats.passes} pass(es)")
-    except BagError as exc:
+    except (BagError, ListenersMissing) as exc:
         node.get_logger().error(f"playback failed: {exc}")
         return 1
     finally:

@@ -23,7 +23,8 @@ import time
 import rclpy
 from rclpy.node import Node
 
-from nao_common.readiness import names_node
+from nao_common.readiness import RequirementError, missing_links
+from nao_common.readiness import parse_link as parse_link_spec
 
 
 def _absolute(name: str, namespace: str) -> str:
@@ -34,11 +35,11 @@ def _absolute(name: str, namespace: str) -> str:
 
 def parse_link(text: str) -> tuple[str, list[str]]:
     """``TOPIC=NODE,NODE`` -> (TOPIC, [NODE, ...])."""
-    topic, sep, nodes = text.partition("=")
-    names = [n.strip() for n in nodes.split(",") if n.strip()]
-    if not sep or not topic.strip() or not names:
-        raise argparse.ArgumentTypeError(f"'{text}' is not TOPIC=NODE[,NODE...]")
-    return topic.strip(), names
+    try:
+        topic, names = parse_link_spec(text)
+    except RequirementError as err:
+        raise argparse.ArgumentTypeError(str(err)) from err
+    return topic, list(names)
 
 
 def missing_parts(
@@ -54,17 +55,18 @@ def missing_parts(
     for topic in topics:
         if node.count_publishers(_absolute(topic, namespace)) == 0:
             missing.append(f"topic {_absolute(topic, namespace)}")
-    for topic, subscribers in links:
-        name = _absolute(topic, namespace)
-        seen = [
+    resolved = [
+        (_absolute(topic, namespace), [_absolute(sub, namespace) for sub in subscribers])
+        for topic, subscribers in links
+    ]
+    seen = {
+        topic: [
             _absolute(i.node_name, i.node_namespace)
-            for i in node.get_subscriptions_info_by_topic(name)
+            for i in node.get_subscriptions_info_by_topic(topic)
         ]
-        for sub in subscribers:
-            wanted = _absolute(sub, namespace)
-            if not any(names_node(wanted, s) for s in seen):
-                missing.append(f"{sub} subscribed to {name}")
-    return missing
+        for topic, _ in resolved
+    }
+    return missing + missing_links(resolved, seen)
 
 
 def main(argv: list[str] | None = None) -> int:

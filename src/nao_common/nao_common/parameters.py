@@ -106,6 +106,25 @@ COMMAND_TOPIC = Param(
     check=non_empty,
 )
 
+#: A node that plays a stream it cannot repeat (marker_replay, bag_play) starts once these links
+#: of the chain are there too, judged from its own view of the graph (nao_common.readiness).
+WAIT_FOR_LINKS = Param(
+    "wait_for_links",
+    Parameter.Type.STRING_ARRAY,
+    "Start once each TOPIC=NODE,NODE link has those nodes subscribed, topics resolved in this "
+    "node's namespace (empty: no link).",
+    read_only=True,
+)
+#: How long such a node waits for its listeners and links before it gives up.
+WAIT_TIMEOUT_S = Param(
+    "wait_timeout_s",
+    0.0,
+    "Give up waiting for listeners and links after this long, naming what is missing, and exit "
+    "with status 1 [s]; 0: wait as long as it takes.",
+    read_only=True,
+    range=(0.0, 3600.0),
+)
+
 
 def declare_parameters(
     node, params: Sequence[Param], rule: Rule | None = None, on_change: OnChange | None = None

@@ -11,6 +11,13 @@ Topic names are resolved by the publishing node (relative ones in its namespace)
 are plain names, or fully qualified (``/nao2/recorder``) to tell two namespaces apart. Counts
 of subscribers would not do: a viewer (Foxglove on ``mocap/markers``) would stand in for the
 recorder; names say who is missing.
+
+The same node can also wait for links of the chain that it does not publish itself, as
+``"TOPIC=NODE,NODE"`` (``"cpg/joint_commands=mujoco_bridge,recorder"``): each named node has a
+subscription on that topic, in the node's own view of the graph. The launch scripts hand the
+whole chain's gate to the node that plays the demonstration this way, so no probe joins and
+leaves the graph while the robot's side streams (a participant joining or leaving went with
+the ~0.33 s stalls of the bridge's ``publish`` in whole runs: BENCHMARKS.md, 18 Dec 2026).
 """
 
 from __future__ import annotations
@@ -19,16 +26,23 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 __all__ = [
+    "ListenersMissing",
     "Requirement",
     "RequirementError",
     "parse_requirements",
     "missing_listeners",
     "names_node",
+    "parse_link",
+    "missing_links",
 ]
 
 
 class RequirementError(ValueError):
     """A requirement that names no node, or a topic the publisher does not have."""
+
+
+class ListenersMissing(RuntimeError):
+    """A node gave up waiting for its listeners and links (``wait_timeout_s``)."""
 
 
 @dataclass(frozen=True)
@@ -94,4 +108,29 @@ def missing_listeners(
         missing += [f"{node} on {topic}" for node in absent]
         if not absent and matched.get(topic, 0) < held:
             missing.append(f"{matched.get(topic, 0)} of {held} matched on {topic}")
+    return missing
+
+
+def parse_link(text: str) -> tuple[str, tuple[str, ...]]:
+    """``"TOPIC=NODE,NODE"`` -> (TOPIC, (NODE, ...)); :class:`RequirementError` otherwise."""
+    topic, sep, nodes = text.partition("=")
+    names = tuple(n.strip() for n in nodes.split(",") if n.strip())
+    if not sep or not topic.strip() or not names:
+        raise RequirementError(f"'{text}' is not TOPIC=NODE[,NODE...]")
+    return topic.strip(), names
+
+
+def missing_links(
+    links: Iterable[tuple[str, Iterable[str]]], subscribers: Mapping[str, Iterable[str]]
+) -> list[str]:
+    """``"<node> subscribed to <topic>"`` for each linked node not among ``subscribers[topic]``
+    (the fully qualified names of the nodes subscribed to each linked, resolved topic)."""
+    missing = []
+    for topic, nodes in links:
+        seen = list(subscribers.get(topic, ()))
+        missing += [
+            f"{node} subscribed to {topic}"
+            for node in nodes
+            if not any(names_node(node, s) for s in seen)
+        ]
     return missing

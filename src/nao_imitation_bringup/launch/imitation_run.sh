@@ -5,7 +5,8 @@
 # amplitude through cpg's parameter services and pushing a forearm once the robot carries on
 # alone. When the director is done the graph stops and the report is written to bags/<run>/.
 # The demonstration starts only once every link of the chain has matched (marker_replay ->
-# anfis_ik -> cpg -> the robot, and the recorder on each), so no first message is lost.
+# anfis_ik -> cpg -> the robot, and the recorder on each), so no first message is lost: the
+# node that plays it waits for them itself (wait_for_nodes, wait_for_links).
 #   ros2_ws/launch/imitation_run.sh [--file F] [--marker-set M] [--run NAME]
 #                                   [--robot sim|naoqi [--url URL] [robot options]] [common options]
 # With --robot naoqi the real NAO (naoqi_bridge) stands where mujoco_bridge stands, the graph is
@@ -131,21 +132,23 @@ links=(
 if [[ "$bridge" == naoqi_bridge ]]; then links+=("sim/push=recorder"); else links+=("sim/push=$bridge,recorder"); fi
 for topic in "${wrists[@]}"; do links+=("$topic=demo_director"); done
 [[ -z "$from_bag" ]] && for topic in "${wrists[@]}" "${elbows[@]}"; do links+=("$topic=anfis_ik"); done
-sv_wait_graph 90 --nodes recorder "$bridge" demo_director "${learners[@]}" --topics joint_states \
-  --subscribed "${links[@]}"
 
-# The demonstration waits itself until its listeners have matched every topic they take.
+# The demonstration starts with the graph and waits itself, until its listeners have matched
+# every topic they take and every link of the chain is there in its view of the graph: no
+# probe joins and leaves while the robot's side streams (a participant joining or leaving went
+# with the bridge's ~0.33 s stalls in whole runs; BENCHMARKS.md, 18 Dec 2026).
+gate=(-p "wait_for_links:=$(ros_string_list "${links[@]}")" -p "wait_timeout_s:=90.0")
 if [[ -n "$from_bag" ]]; then
   listeners=(recorder "demo_director:/left_wrist/target,/right_wrist/target"
              "cpg:/imitation/joint_targets")
   sv_node --may-finish bag_play nao_bag_tools bag_play -p "bag:=$(ros_string "$from_bag")" \
     -p "topics:=$(ros_string_list /imitation/joint_targets /left_wrist/target /right_wrist/target)" \
-    -p "wait_for_nodes:=$(ros_string_list "${listeners[@]}")"
+    -p "wait_for_nodes:=$(ros_string_list "${listeners[@]}")" "${gate[@]}"
 else
   listeners=(recorder "demo_director:$(IFS=,; echo "${wrists[*]}")"
              "anfis_ik:$(IFS=,; echo "${wrists[*]},${elbows[*]}")")
   sv_node --may-finish marker_replay nao_imitation_ik marker_replay "${replay_args[@]}" \
-    -p "wait_for_nodes:=$(ros_string_list "${listeners[@]}")"
+    -p "wait_for_nodes:=$(ros_string_list "${listeners[@]}")" "${gate[@]}"
 fi
 
 status=0

@@ -29,8 +29,14 @@ from visualization_msgs.msg import MarkerArray
 
 from nao_common.diagnostics import NodeDiagnostics
 from nao_common.node_main import run_node
-from nao_common.parameters import Param, declare_parameters, non_empty
-from nao_common.readiness import RequirementError
+from nao_common.parameters import (
+    WAIT_FOR_LINKS,
+    WAIT_TIMEOUT_S,
+    Param,
+    declare_parameters,
+    non_empty,
+)
+from nao_common.readiness import ListenersMissing, RequirementError
 from nao_common.ros_readiness import ListenerGate
 from nao_common.ros_streams import STREAM_HISTORY_DEPTH, STREAM_PUBLISHER
 
@@ -143,6 +149,8 @@ PARAMS = (
         "those (empty: wait for no one).",
         read_only=True,
     ),
+    WAIT_FOR_LINKS,
+    WAIT_TIMEOUT_S,
 )
 
 
@@ -162,7 +170,7 @@ class MarkerReplayNode(Node):
             subject=p["subject"],
             allow_partial=p["allow_partial"],
         )
-        self.frame_id = p["frame_id"]
+        self.frame_id, self.source = p["frame_id"], recording.source
         self.schedule = PlaybackSchedule(recording.times_s, recording.rate_hz, p["rate"], p["loop"])
         # a listener that falls behind for a while (a recorder on a loaded machine) is
         # repaired from the history instead of losing frames
@@ -182,9 +190,11 @@ class MarkerReplayNode(Node):
                 self,
                 {**topics, "mocap/markers": self.markers_pub},
                 [spec for spec in p["wait_for_nodes"] or () if spec.strip()],
+                [link for link in p["wait_for_links"] or () if link.strip()],
+                p["wait_timeout_s"],
             )
         except RequirementError as err:
-            raise ValueError(f"parameter wait_for_nodes: {err}") from err
+            raise ValueError(f"parameter wait_for_nodes or wait_for_links: {err}") from err
         self.diag = NodeDiagnostics(self)
         for key, value in report.summary().items():
             self.diag.set(key, value)
@@ -251,7 +261,13 @@ class MarkerReplayNode(Node):
             )
             if subscribers < self.wait_for or self.get_clock().now().nanoseconds == 0:
                 return
-            if self.gate.missing():
+            try:
+                if not self.gate.check():
+                    return
+            except ListenersMissing as err:
+                self.diag.state, self.diag.error = "gave_up", str(err)
+                self.get_logger().error(f"not replaying {self.source}: {err}")
+                self.timer.cancel()
                 return
             self.diag.state, self.start = "running", self.get_clock().now()
         for frame, _, due_s in self.schedule.due(self._elapsed_s()):
@@ -280,13 +296,14 @@ class MarkerReplayNode(Node):
 
 
 def play_to_end(node: MarkerReplayNode) -> int:
-    """Spin until the last frame is out (unless looping), then publish the final counts."""
-    while rclpy.ok() and node.diag.state != "finished":
+    """Spin until the last frame is out (unless looping), then publish the final counts; 1 if
+    the listeners never came (``wait_timeout_s``)."""
+    while rclpy.ok() and node.diag.state not in ("finished", "gave_up"):
         node.executor.spin_once(timeout_sec=0.1)
     if rclpy.ok():  # not stopped by a signal
         node.diag.publish()
         node.executor.spin_once(timeout_sec=0.2)
-    return 0
+    return 1 if node.diag.state == "gave_up" else 0
 
 
 def main(args=None):
