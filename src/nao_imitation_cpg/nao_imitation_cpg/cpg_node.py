@@ -18,6 +18,7 @@ from std_msgs.msg import Float64
 from nao_common.diagnostics import NodeDiagnostics
 from nao_common.node_main import run_node
 from nao_common.parameters import Param, declare_parameters
+from nao_common.ros_publish_thread import PublishThread
 from nao_common.ros_streams import STREAM_HISTORY_DEPTH
 from nao_imitation_cpg.cpg_controller import (
     FITTERS,
@@ -125,6 +126,9 @@ class CpgNode(Node):
             self.ctl.set_scale(name, p[name])
         self.dt_s, self.meter, self._last_tick_s = 1.0 / p["rate_hz"], LoopMeter(), None
         self.pub = self.create_publisher(JointState, "cpg/joint_commands", STREAM_HISTORY_DEPTH)
+        # the loop only serializes and queues: a publish the middleware blocks (303 ms at a
+        # whole run's first command, 23 Dec 2026) does not stop the loop's ticks
+        self.commands = PublishThread(self.pub)
         self.create_subscription(JointState, "imitation/joint_targets", self._on_target, 50)
         self.create_subscription(Float64, "cpg/perturb", self._on_perturb, 10)
         if p["model"]:
@@ -150,6 +154,8 @@ class CpgNode(Node):
     def destroy_node(self):
         if self.ctl is not None:
             self.ctl.close()  # the fit's worker process goes with the node
+        if hasattr(self, "commands"):
+            self.commands.close()
         return super().destroy_node()
 
     def _apply(self, changes) -> None:
@@ -208,10 +214,11 @@ class CpgNode(Node):
             out[0].tolist(),
             out[1].tolist(),
         )
-        self.pub.publish(msg)
+        self.commands.publish(msg)
 
     def _figures(self) -> dict:
         figures = {**self.ctl.figures(), **self.meter.figures(), "process_id": os.getpid()}
+        figures.update({f"commands.{k}": v for k, v in self.commands.figures().items()})
         self.diag.state = figures.pop("state")
         self.diag.error = f"refused: {self.ctl.refusal.message}" if self.ctl.refusal else None
         return figures

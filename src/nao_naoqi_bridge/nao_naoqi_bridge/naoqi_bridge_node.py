@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 from nao_common.diagnostics import NodeDiagnostics
 from nao_common.node_main import run_node
 from nao_common.parameters import COMMAND_TOPIC, Param, declare_parameters
+from nao_common.ros_publish_thread import PublishThread
 from nao_description import joint_table
 from nao_description.joint_command import JointLimits, check_command
 from nao_naoqi_bridge.robot_loop import LoopSettings, RobotLoop
@@ -211,6 +212,9 @@ class NaoqiBridge(Node):
         self._all_joints = set(joint_table.joint_names())
         self.diag = NodeDiagnostics(self, hardware_id=f"nao@{p['url']}")
         self._state_pub = self.create_publisher(JointState, "joint_states", 10)
+        # the robot thread only serializes and queues: a publish the middleware blocks (325-352 ms
+        # in whole runs, 23 Dec 2026) must not hold up the commands to the robot
+        self._state_stream = PublishThread(self._state_pub)
         self.loop = RobotLoop(
             core,
             loop,
@@ -258,6 +262,8 @@ class NaoqiBridge(Node):
     def destroy_node(self):
         if hasattr(self, "loop"):
             self._stop_robot()
+        if hasattr(self, "_state_stream"):
+            self._state_stream.close()
         super().destroy_node()
 
     def _stop_robot(self) -> None:
@@ -292,10 +298,11 @@ class NaoqiBridge(Node):
         msg = JointState(name=list(names))
         msg.header.stamp = Time(nanoseconds=stamp_ns).to_msg()
         msg.position = array.array("d", angles)
-        self._state_pub.publish(msg)
+        self._state_stream.publish(msg)
 
     def _figures(self) -> dict:
         figures = self.loop.figures()
+        figures.update({f"joint_states.{k}": v for k, v in self._state_stream.figures().items()})
         self.diag.state = (
             figures["stream_state"]
             if figures["connection"] == "connected"

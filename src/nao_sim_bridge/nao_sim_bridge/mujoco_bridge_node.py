@@ -2,7 +2,10 @@
 
 Subscribes ``<command_topic>`` (sensor_msgs/JointState) and ``sim/push``
 (geometry_msgs/WrenchStamped); publishes ``joint_states``, ``clock`` (when it owns the clock)
-and ``diagnostics``. Physics runs in a thread paced by ``RealtimePacer``. See docs/bridge.md.
+and ``diagnostics``. Physics runs in a thread paced by ``RealtimePacer``; ``joint_states`` goes
+out from a thread of its own that waits on the middleware without the interpreter lock
+(:class:`nao_common.ros_publish_thread.PublishThread`), so a publish the middleware blocks does
+not stop the physics. See docs/bridge.md.
 """
 
 import array
@@ -17,6 +20,7 @@ from nao_common.diagnostics import NodeDiagnostics
 from nao_common.node_main import run_node
 from nao_common.parameters import COMMAND_TOPIC, Param, declare_parameters
 from nao_common.rolling import RollingWindow
+from nao_common.ros_publish_thread import PublishThread
 from nao_common.ros_streams import (
     STREAM_HISTORY_DEPTH,
     STREAM_PUBLISHER,
@@ -101,6 +105,8 @@ class MujocoBridge(Node):
         self._joint_pub = self.create_publisher(
             JointState, "joint_states", STREAM_HISTORY_DEPTH, event_callbacks=STREAM_PUBLISHER
         )
+        # the physics thread only serializes and queues; a thread of its own publishes
+        self._joint_stream = PublishThread(self._joint_pub)
         self._state_msg = JointState(name=list(self.sim.joint_names))
         self._clock_pub = self.create_publisher(Clock, "clock", 10) if self._owns_clock else None
         self.create_subscription(
@@ -143,6 +149,8 @@ class MujocoBridge(Node):
     def destroy_node(self):
         if hasattr(self, "stepper"):
             self.stepper.stop()
+        if hasattr(self, "_joint_stream"):
+            self._joint_stream.close()
         super().destroy_node()
 
     def _step(self):
@@ -151,7 +159,7 @@ class MujocoBridge(Node):
             self._publish(self.sim.joint_state())
 
     def _publish(self, sample):
-        msg = self._state_msg  # reused: publish() serialises it at once, one thread publishes
+        msg = self._state_msg  # reused: publish() serialises it at once
         if self._owns_clock:
             msg.header.stamp = Time(nanoseconds=round(sample.time_s * 1e9)).to_msg()
             self._clock_pub.publish(Clock(clock=msg.header.stamp))
@@ -160,7 +168,7 @@ class MujocoBridge(Node):
         msg.position = array.array("d", sample.position_rad.tobytes())
         msg.velocity = array.array("d", sample.velocity_rad_s.tobytes())
         msg.effort = array.array("d", sample.effort_nm.tobytes())
-        self._joint_pub.publish(msg)
+        self._joint_stream.publish(msg)
 
     def _on_command(self, msg):
         for problem in self.sim.command(msg.name, msg.position, msg.velocity, source=self._topic):
@@ -197,6 +205,7 @@ class MujocoBridge(Node):
             "pushes_applied": self._pushes,
             "lag_drops": self.pacer.dropped_lags,
             "unstable_resets": self.sim.unstable_resets,
+            **{f"joint_states.{k}": v for k, v in self._joint_stream.figures().items()},
         }
 
 
