@@ -142,8 +142,19 @@ def report(label: str, bag: Path, log_text: str, wall_s: float | None, cpu: dict
         )
     d = timing.diagnostics
     keys = {
-        "mujoco_bridge": ("lateness_p99_ms", "lateness_max_ms", "lag_drops"),
-        "cpg": ("loop_period_p50_ms", "loop_period_p99_ms"),
+        "mujoco_bridge": (
+            "lateness_p99_ms",
+            "lateness_max_ms",
+            "lag_drops",
+            "joint_states.wait_max_ms",
+            "joint_states.dropped",
+        ),
+        "cpg": (
+            "loop_period_p50_ms",
+            "loop_period_p99_ms",
+            "commands.wait_max_ms",
+            "commands.dropped",
+        ),
         "anfis_ik": ("published", "latency_p99_ms", "cpu_latency_p99_ms"),
         "marker_replay": ("published.frames",),
     }

@@ -26,6 +26,23 @@ HANGING = (
     "sys.exit(run_node(Hanging, 'hanging'))\n"
 )
 
+CUT_BY_THE_STOP = (
+    "import sys, rclpy\n"
+    "from rclpy.node import Node\n"
+    "from nao_common.node_main import run_node\n"
+    "class Cut(Node):\n"
+    "    def __init__(self):\n"
+    "        super().__init__('cut')\n"
+    "        self.create_timer(0.05, self.tick)\n"
+    "    def tick(self):\n"
+    "        rclpy.shutdown()  # the stop's signal handler did this ...\n"
+    "        raise RuntimeError('Unable to convert call argument')  # ... inside a take\n"
+    "sys.exit(run_node(Cut, 'cut'))\n"
+)
+FAILING = CUT_BY_THE_STOP.replace(
+    "        rclpy.shutdown()  # the stop's signal handler did this ...\n", ""
+)
+
 SCHEDULED = (
     "import gc, os, sys, threading\n"
     "from rclpy.node import Node\n"
@@ -100,3 +117,17 @@ def test_real_time_where_permitted_and_what_it_starts_later_at_the_normal_priori
         pytest.skip(f"real-time scheduling is not permitted here: {out.splitlines()[0]}")
     policies = next(line for line in out.splitlines() if line.startswith("policies")).split()
     assert policies[1:] == [str(os.SCHED_FIFO), str(os.SCHED_OTHER)], policies
+
+
+def test_an_error_from_a_callback_cut_by_the_stop_is_part_of_the_stop(ros_graph):
+    out = _run(CUT_BY_THE_STOP, ros_graph.env)
+    assert "stopped, a callback cut short (Unable to convert call argument)" in out, out
+    failing = subprocess.run(
+        [sys.executable, "-c", FAILING],
+        env=ros_graph.env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert failing.returncode == 1, failing.stdout + failing.stderr  # no stop: a real failure
+    assert "Traceback" in failing.stderr and "RuntimeError" in failing.stderr

@@ -5,7 +5,8 @@
   status 2; never a traceback.
 - Ctrl-C (SIGINT), SIGTERM or an external shutdown ends the spin; the node is destroyed, the
   context shut down, and ``<node>: stopped`` is logged, with the reason and how long the stop
-  took.
+  took. An error a callback raises once the stop has shut the context down is part of that
+  stop (logged with it, exit status 0); before it, the error ends the process with a traceback.
 - A stop never takes more than :data:`STOP_DEADLINE_S` (or the node's own
   ``stop_deadline_s``, for a stop with a job to do: the real NAO's safe stop): a watchdog is
   armed the moment the stop begins (the signal shut the context down, or the spin ended); if
@@ -188,9 +189,14 @@ def run_node(
     except ExternalShutdownException:
         reason = "shut down"
     except Exception as err:
-        if node is not None:
+        if node is not None and not rclpy.ok():
+            # the stop landed inside a callback: rclpy's take turns the interrupt it raised
+            # while building the message into a RuntimeError ("Unable to convert call argument
+            # '0' to Python object", mujoco_bridge at a whole run's SIGINT, 23 Dec 2026)
+            reason = f"stopped, a callback cut short ({_one_line(err)})"
+        elif node is not None:
             raise
-        if not rclpy.ok():  # a stop signal came while the node was being built
+        elif not rclpy.ok():  # a stop signal came while the node was being built
             reason = "stopped during start-up"
         elif isinstance(err, STARTUP_ERRORS + startup_errors):
             print(f"{name}: cannot start: {_one_line(err)}", file=sys.stderr, flush=True)
