@@ -15,9 +15,10 @@ recorder; names say who is missing.
 The same node can also wait for links of the chain that it does not publish itself, as
 ``"TOPIC=NODE,NODE"`` (``"cpg/joint_commands=mujoco_bridge,recorder"``): each named node has a
 subscription on that topic, in the node's own view of the graph. The launch scripts hand the
-whole chain's gate to the node that plays the demonstration this way, so no probe joins and
-leaves the graph while the robot's side streams (a participant joining or leaving went with
-the ~0.33 s stalls of the bridge's ``publish`` in whole runs: BENCHMARKS.md, 18 Dec 2026).
+whole chain's gate to the node that plays the demonstration this way: one process fewer, and no
+probe joining and leaving the graph while the robot's side streams (the ~0.33 s stalls of the
+bridge's ``publish`` came with participants joining or leaving; without the probe they still
+come while the graph starts: BENCHMARKS.md, 18 and 23 Dec 2026).
 """
 
 from __future__ import annotations

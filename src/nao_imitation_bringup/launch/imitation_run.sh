@@ -135,8 +135,8 @@ for topic in "${wrists[@]}"; do links+=("$topic=demo_director"); done
 
 # The demonstration starts with the graph and waits itself, until its listeners have matched
 # every topic they take and every link of the chain is there in its view of the graph: no
-# probe joins and leaves while the robot's side streams (a participant joining or leaving went
-# with the bridge's ~0.33 s stalls in whole runs; BENCHMARKS.md, 18 Dec 2026).
+# probe joins and leaves while the robot's side streams (participants joining or leaving went
+# with the bridge's ~0.33 s stalls in whole runs; BENCHMARKS.md, 18 and 23 Dec 2026).
 gate=(-p "wait_for_links:=$(ros_string_list "${links[@]}")" -p "wait_timeout_s:=90.0")
 if [[ -n "$from_bag" ]]; then
   listeners=(recorder "demo_director:/left_wrist/target,/right_wrist/target"
