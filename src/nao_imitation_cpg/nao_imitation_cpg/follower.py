@@ -32,20 +32,24 @@ f_0 the fitted frequency. Linearised, the phase error obeys
 :math:`\\tau_w s^3 + s^2 + k_p s + k_i = 0`: stable for :math:`\\tau_w < 2\\zeta/\\omega_n`, a tempo
 step is followed with no lasting phase error, and a tempo ramp :math:`\\dot\\Omega` leaves
 :math:`\\dot\\Omega / k_i`. Gains (tuned on the benchmark's recordings, see docs/layer2_cpg.md):
-:math:`c_n` = 0.3, :math:`\\zeta` = 0.8 (settling in about 4/(ζ ω_n) = 2.7 periods to 2 %),
+:math:`c_n` = 0.35, :math:`\\zeta` = 0.8 (settling in about 4/(ζ ω_n) = 2.3 periods to 2 %),
 :math:`\\tau_w` = 0.1 period.
 
 **Shape** (the waveform's amplitudes, offsets and harmonics keep adapting: the adaptive Fourier
 series of the pool, :math:`\\dot\\alpha_i = \\eta x_i F`, Righetti et al. 2006, here normalised):
 
-.. math:: \\tau_s \\dot W = (\\Delta \\odot e)\\, (G^{-1} h(\\theta_i))^\\top - \\text{(rotation)}
+.. math:: \\tau_s \\dot W = \\frac{(\\Delta \\odot e)\\, (G^{-1} h(\\theta_i))^\\top}
+    {1 + (\\hat\\delta / 2\\pi\\delta_s)^2} - \\text{(rotation)}
 
 W = [o, a_1..a_K, b_1..b_K] per joint, h the harmonic basis, G = diag(1, ½, …, ½) its cycle
 mean Gram matrix, so every weight converges to the recent demonstration's Fourier coefficient
-with time constant :math:`\\tau_s` (1 period). The update's component along a rotation of the
+with time constant :math:`\\tau_s` (0.7 period). The update's component along a rotation of the
 waveform (a shift along the cycle, :math:`\\partial W/\\partial\\varphi = [0, k b_k, -k a_k]`, inner
 product of waveforms over a cycle) is removed: timing belongs to the phase loop alone, so the
-shape cannot absorb a tempo error and the tempo estimate stays the demonstration's.
+shape cannot absorb a tempo error and the tempo estimate stays the demonstration's. The removal
+is per sample, and over a cycle a shape that adapts fast still takes in part of a lag: while the
+phase is off (a tempo change not yet caught up), the shape adapts slower, by the factor
+:math:`1 / (1 + (\\hat\\delta / 2\\pi\\delta_s)^2)`, :math:`\\delta_s` = 0.03 cycle.
 
 **Pauses and lock.** The follower acts only while the demonstration moves: the mean square of its
 velocity (low-passed, :math:`\\tau` = 0.25 period) above ``moving_ratio`` times the network's own
@@ -85,7 +89,8 @@ class FollowerGains:
     bandwidth: float = 0.35  # c_n: ω_n = c_n 2π f_0
     damping: float = 0.8  # ζ
     detector_periods: float = 0.1  # τ_w
-    shape_periods: float = 1.0  # τ_s; 0 = the shape stays the fit's
+    shape_periods: float = 0.7  # τ_s; 0 = the shape stays the fit's
+    shape_lock_cycles: float = 0.03  # δ_s: the shape adapts at 1 / (1 + (δ̂ / 2π δ_s)²) of 1 / τ_s
     moving_ratio: float = 0.1  # demonstration speed² / network speed² below which it is a pause
     speed_periods: float = 0.25  # low-pass of the demonstration's speed²
     smooth_periods: float = 0.05  # low-pass of the demonstration before its speed is taken
@@ -242,7 +247,10 @@ class DemonstrationFollower:
         b = min(dt / self.period_s, 1.0)
         self.error2 += b * (float(e @ e) - self.error2)
         if g_.shape_periods > 0:
-            self._adapt_shape(e, h, min(dt / (g_.shape_periods * self.period_s), 1.0))
+            rate = min(dt / (g_.shape_periods * self.period_s), 1.0)
+            if g_.shape_lock_cycles > 0:  # while the phase is off, timing is the phase loop's
+                rate /= 1.0 + (self.delta_rad / (2 * np.pi * g_.shape_lock_cycles)) ** 2
+            self._adapt_shape(e, h, rate)
 
     def _update_motion(self, q, dt: float, t_s: float) -> None:
         """Low-passed demonstration -> its speed² (range-scaled) -> moving or paused."""
