@@ -100,6 +100,17 @@ def test_follower_follows_a_15_percent_tempo_change_within_2_periods(profile, fa
 
 
 @pytest.mark.slow
+def test_a_tempo_step_down_is_in_phase_after_2_periods_with_the_shape_adapting():
+    """With the paper's PSO fit (bench_cpg.py's tempo case at 1 Hz), the shape adapting at
+    τs 0.7 took in part of the lag and the step was still 0.030 cycle off after 2 periods; the
+    shape held while the phase is off (``shape_lock_cycles``) brings it to 0.005."""
+    demo = make_tempo_demo("step_down", f0_hz=1.0, duration_s=24, scatter=0.03, seed=3, change_s=10)
+    run = run_offline(demo.t_s, demo.q_rad, learn_seconds=8.0, fitter="pso")
+    late = run.t_s > demo.change_s + 2.0 / 0.85
+    assert np.max(np.abs(phase_error_cycles(run, demo)[late])) < 0.02
+
+
+@pytest.mark.slow
 def test_follower_learns_the_mean_rate_and_carries_on_at_the_last_tempo():
     demo = make_tempo_demo("slowing", f0_hz=1.0, duration_s=24, scatter=0.03, change=0.1)
     run = run_offline(demo.t_s, demo.q_rad, end_s=30.0, learn_seconds=8.0, fitter="ls")
