@@ -126,7 +126,7 @@ class CpgNode(Node):
             self.ctl.set_scale(name, p[name])
         self.dt_s, self.meter, self._last_tick_s = 1.0 / p["rate_hz"], LoopMeter(), None
         self.pub = self.create_publisher(JointState, "cpg/joint_commands", STREAM_HISTORY_DEPTH)
-        # the loop only serializes and queues: a publish the middleware blocks (303 ms at a
+        # the loop only converts and queues: a publish the middleware blocks (303 ms at a
         # whole run's first command, 23 Dec 2026) does not stop the loop's ticks
         self.commands = PublishThread(self.pub)
         self.create_subscription(JointState, "imitation/joint_targets", self._on_target, 50)

@@ -212,7 +212,7 @@ class NaoqiBridge(Node):
         self._all_joints = set(joint_table.joint_names())
         self.diag = NodeDiagnostics(self, hardware_id=f"nao@{p['url']}")
         self._state_pub = self.create_publisher(JointState, "joint_states", 10)
-        # the robot thread only serializes and queues: a publish the middleware blocks (325-352 ms
+        # the robot thread only converts and queues: a publish the middleware blocks (325-352 ms
         # in whole runs, 23 Dec 2026) must not hold up the commands to the robot
         self._state_stream = PublishThread(self._state_pub)
         self.loop = RobotLoop(

@@ -105,7 +105,7 @@ class MujocoBridge(Node):
         self._joint_pub = self.create_publisher(
             JointState, "joint_states", STREAM_HISTORY_DEPTH, event_callbacks=STREAM_PUBLISHER
         )
-        # the physics thread only serializes and queues; a thread of its own publishes
+        # the physics thread only converts and queues; a thread of its own publishes
         self._joint_stream = PublishThread(self._joint_pub)
         self._state_msg = JointState(name=list(self.sim.joint_names))
         self._clock_pub = self.create_publisher(Clock, "clock", 10) if self._owns_clock else None
@@ -159,7 +159,7 @@ class MujocoBridge(Node):
             self._publish(self.sim.joint_state())
 
     def _publish(self, sample):
-        msg = self._state_msg  # reused: publish() serialises it at once
+        msg = self._state_msg  # reused: publish() converts it at once
         if self._owns_clock:
             msg.header.stamp = Time(nanoseconds=round(sample.time_s * 1e9)).to_msg()
             self._clock_pub.publish(Clock(clock=msg.header.stamp))
