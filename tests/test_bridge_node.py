@@ -60,11 +60,22 @@ class Probe:
         return int(self.last_diagnostics().get(f"rejected.{kind}", 0))
 
     def wait_for_bridge(self, graph, proc, timeout_s=20.0):
-        """Until *our* bridge has started (its log says so) and joint_states flow."""
+        """Until *our* bridge has started (its log says so), joint_states flow, and our command
+        and push publishers have matched its subscriptions (a push published before that is
+        lost: a CI run, 23 Dec 2026, saw the arm never move)."""
         started = spin_until(self.node, lambda: "publishing every" in graph.log(proc), timeout_s)
         assert started, graph.log(proc)
         self.states.clear()  # anything earlier came from another graph on a clashing domain
         assert spin_until(self.node, lambda: len(self.states) > 3, timeout_s), "no joint_states"
+        matched = spin_until(
+            self.node,
+            lambda: (
+                self.commands.get_subscription_count() > 0
+                and self.pushes.get_subscription_count() > 0
+            ),
+            timeout_s,
+        )
+        assert matched, "the bridge's command or push subscription did not match"
 
 
 def _start(ros_graph, **params):
