@@ -219,6 +219,18 @@ def _one_topic_bag(path, topic, n):
             writer.write(topic, data, t_ns, t_ns)
 
 
+def _play_chain(ros_graph, rclpy_node, tmp_path, n, **params):
+    """bag_play of ``n`` messages on /chain/in with ``params``, and what this node receives."""
+    bag = tmp_path / "chain.mcap"
+    _one_topic_bag(bag, "/chain/in", n)
+    seen = []
+    rclpy_node.create_subscription(String, "chain/in", lambda m: seen.append(m.data), 100)
+    play = ros_graph.start(
+        "nao_bag_tools", "bag_play", params={"bag": str(bag), "start_delay_s": 0.0, **params}
+    )
+    return play, seen
+
+
 def test_a_replay_waits_for_a_link_of_the_chain_it_does_not_publish(
     ros_graph, rclpy_node, tmp_path
 ):
@@ -226,20 +238,14 @@ def test_a_replay_waits_for_a_link_of_the_chain_it_does_not_publish(
     chain/out=linker, a topic bag_play does not play) must be there before the first message."""
     from rclpy.node import Node
 
-    bag = tmp_path / "chain.mcap"
-    _one_topic_bag(bag, "/chain/in", 50)
-    seen = []
-    rclpy_node.create_subscription(String, "chain/in", lambda m: seen.append(m.data), 100)
-    play = ros_graph.start(
-        "nao_bag_tools",
-        "bag_play",
-        params={
-            "bag": str(bag),
-            "start_delay_s": 0.0,
-            "wait_for_nodes": [rclpy_node.get_name()],
-            "wait_for_links": ["chain/out=linker"],
-            "wait_timeout_s": 120.0,
-        },
+    play, seen = _play_chain(
+        ros_graph,
+        rclpy_node,
+        tmp_path,
+        50,
+        wait_for_nodes=[rclpy_node.get_name()],
+        wait_for_links=["chain/out=linker"],
+        wait_timeout_s=120.0,
     )
     play_figures = _diagnostics(rclpy_node, "bag_play")
     assert spin_until(rclpy_node, lambda: play_figures.get("state") == "waiting", 40), (
@@ -258,19 +264,13 @@ def test_a_replay_waits_for_a_link_of_the_chain_it_does_not_publish(
 
 
 def test_a_replay_whose_link_never_comes_gives_up_naming_it(ros_graph, rclpy_node, tmp_path):
-    bag = tmp_path / "alone.mcap"
-    _one_topic_bag(bag, "/chain/in", 5)
-    seen = []
-    rclpy_node.create_subscription(String, "chain/in", lambda m: seen.append(m.data), 100)
-    play = ros_graph.start(
-        "nao_bag_tools",
-        "bag_play",
-        params={
-            "bag": str(bag),
-            "start_delay_s": 0.0,
-            "wait_for_links": ["chain/out=nobody,linker"],
-            "wait_timeout_s": 3.0,
-        },
+    play, seen = _play_chain(
+        ros_graph,
+        rclpy_node,
+        tmp_path,
+        5,
+        wait_for_links=["chain/out=nobody,linker"],
+        wait_timeout_s=3.0,
     )
     assert play.wait(60) == 1, ros_graph.log(play)
     log = ros_graph.log(play)
