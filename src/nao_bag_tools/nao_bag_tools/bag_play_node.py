@@ -117,8 +117,8 @@ class BagPlayNode(Node):
             self.gate = ListenerGate(
                 self,
                 self.publishers_by_topic,
-                [s for s in p["wait_for_nodes"] or () if s.strip()],
-                [link for link in p["wait_for_links"] or () if link.strip()],
+                p["wait_for_nodes"],
+                p["wait_for_links"],
                 p["wait_timeout_s"],
             )
         except RequirementError as err:

@@ -27,10 +27,15 @@ def _qualified(namespace: str, name: str) -> str:
     return f"{namespace.rstrip('/')}/{name}"
 
 
+def _given(texts: Iterable[str] | None) -> list[str]:
+    return [text for text in texts or () if text.strip()]
+
+
 class ListenerGate:
     """``publishers``: topic (as created) -> rclpy Publisher; ``specs``: requirement texts;
     ``links``: ``TOPIC=NODE,NODE`` texts (topics resolved in the node's namespace);
-    ``timeout_s``: how long :meth:`check` waits before it raises (0: no limit)."""
+    ``timeout_s``: how long :meth:`check` waits before it raises (0: no limit). Blank texts
+    are left out: a string-array parameter has no empty default, so ``['']`` stands for none."""
 
     def __init__(
         self,
@@ -45,11 +50,11 @@ class ListenerGate:
         self._since_s = time.monotonic()
         self._publishers = {node.resolve_topic_name(t): p for t, p in publishers.items()}
         self.requirements = parse_requirements(
-            specs, node.resolve_topic_name, self._publishers.keys()
+            _given(specs), node.resolve_topic_name, self._publishers.keys()
         )
         self.links = [
             (node.resolve_topic_name(topic), nodes)
-            for topic, nodes in (parse_link(text) for text in links)
+            for topic, nodes in (parse_link(text) for text in _given(links))
         ]
 
     def _subscribers(self, topic: str) -> list[str]:

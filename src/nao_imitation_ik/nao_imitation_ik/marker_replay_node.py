@@ -189,8 +189,8 @@ class MarkerReplayNode(Node):
             self.gate = ListenerGate(
                 self,
                 {**topics, "mocap/markers": self.markers_pub},
-                [spec for spec in p["wait_for_nodes"] or () if spec.strip()],
-                [link for link in p["wait_for_links"] or () if link.strip()],
+                p["wait_for_nodes"],
+                p["wait_for_links"],
                 p["wait_timeout_s"],
             )
         except RequirementError as err:
