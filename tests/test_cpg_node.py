@@ -188,9 +188,11 @@ def test_parameters_are_validated_and_take_effect_smoothly(ros_graph, rclpy_node
     # the next ticks, joint by joint (limits.py). A CI run's commands were 0.016 of range off in
     # their first samples (23 Dec 2026); offline, a tick 40 ms late at 200 Hz is 0.011 off for 3
     # ticks, one 80 ms late 0.030 for 24. So the bound is on most samples, not on every one
-    _, q = probe.arrays()
+    t, q = probe.arrays()
     off = off_cycle(q[20:])
     assert np.median(off) < 0.002 and np.percentile(off, 90) < 0.01, np.percentile(off, [50, 90])
+    rates = np.abs(np.diff(q, axis=0)) / np.maximum(np.diff(t), 0.005)[:, None]
+    assert np.all(rates <= 1.05 * _limits().velocity_rad_s)  # spread, never a jump
 
     bad = probe.set_param("frequency_scale", -1.0)
     assert not bad.successful and "frequency_scale" in bad.reason
