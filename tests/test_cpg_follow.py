@@ -120,8 +120,15 @@ def test_follower_learns_the_mean_rate_and_carries_on_at_the_last_tempo():
     assert run.controller.fit.frequency_hz == pytest.approx(1.0, rel=0.01)  # fitted early
     after = run.t_s > demo.t_s[-1] + 0.5
     assert np.allclose(run.tempo_hz[after], demo.tempo_hz[-1], rtol=0.01)
-    assert follower.state == "following" and follower.idle(run.t_s[-1])
+    assert follower.state == "ended" and follower.idle(run.t_s[-1])
     assert np.ptp(run.q_rad[after], axis=0).min() > 0.5 * np.ptp(demo.truth_rad, axis=0).min()
+    # a tempo of the user's own: the follower is off until the demonstrator's tempo is back
+    run.controller.set_scale("frequency_scale", 1.1)
+    run.controller.tick(run.t_s[-1] + 0.01, 0.01)
+    assert follower.state == "off"
+    run.controller.set_scale("frequency_scale", 1.0)
+    run.controller.tick(run.t_s[-1] + 0.02, 0.01)
+    assert follower.state == "ended"
 
 
 @pytest.mark.slow

@@ -363,7 +363,7 @@ class CpgController:
         if self.frequency_scale == 1.0:
             self.follower.update(now_s, dt_s)
         else:  # the user asked for another tempo than the demonstrator's: nothing to follow
-            self.follower.discard()
+            self.follower.discard(now_s)
 
     def _pass_through(self, now_s: float, dt_s: float):
         """The demonstration ``pass_through_delay_s`` behind its newest sample, advanced by the

@@ -144,6 +144,7 @@ class DemonstrationFollower:
         self.history = deque(maxlen=4096)  # (t, q) of the last period, trimmed by time
         self.pending: list = []
         self.last_sample_s: float | None = None
+        self.now_s, self.off = -np.inf, False  # the last update's time; off: not following
         self.moving, self.resumed_s, self._last_check_s = True, None, -np.inf
         self.delta_rad = 0.0
         self.phase_count_rad, self.moving_s = float(phase_before_rad), float(moving_before_s)
@@ -172,15 +173,22 @@ class DemonstrationFollower:
         """A demonstrated sample (its capture time on the controller's clock, all joints)."""
         self.pending.append((float(t_s), np.asarray(q_rad, float)))
 
-    def discard(self) -> None:
+    def discard(self, now_s: float) -> None:
         """Drop the samples gathered (the network is not meant to follow them now)."""
         self.pending.clear()
         self._last_phase_rad = None
+        self.now_s, self.off = now_s, True
 
     @property
     def state(self) -> str:
+        """``off`` (told not to follow), ``waiting`` (no sample yet), ``ended`` (no sample for
+        ``idle_s``: the network carries on alone), ``following`` or ``paused``."""
+        if self.off:
+            return "off"
         if self.last_sample_s is None:
             return "waiting"
+        if self.idle(self.now_s):
+            return "ended"
         return "following" if self.moving else "paused"
 
     def idle(self, now_s: float) -> bool:
@@ -197,6 +205,7 @@ class DemonstrationFollower:
         """Process the samples gathered since the last call and correct the network, whose state
         is at ``now_s`` (call after stepping it there)."""
         theta_now, omega = self.net.phase_rad, self.net.omega_rad_s
+        self.now_s, self.off = now_s, False
         if self._counting and self._last_phase_rad is not None:
             self.phase_count_rad += _wrap(theta_now - self._last_phase_rad)
             self.moving_s += dt_s
