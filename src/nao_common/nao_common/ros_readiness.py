@@ -35,7 +35,7 @@ class ListenerGate:
     """``publishers``: topic (as created) -> rclpy Publisher; ``specs``: requirement texts;
     ``links``: ``TOPIC=NODE,NODE`` texts (topics resolved in the node's namespace);
     ``timeout_s``: how long :meth:`check` waits before it raises (0: no limit). Blank texts
-    are left out: a string-array parameter has no empty default, so ``['']`` stands for none."""
+    are left out, so ``['']`` (a command line's way to give an empty string list) means none."""
 
     def __init__(
         self,
