@@ -116,21 +116,36 @@ def test_qtm_parameters_xml_gives_labels_and_rate():
     assert labels == ["Anna:LSHO", "C7"] and rate == 200.0
 
 
-def test_field_projection_moves_outside_points_inside_and_leaves_inside_ones():
+def test_field_projection_moves_far_points_onto_the_band_and_leaves_near_ones():
+    """Beyond the band (the field's error outside it) a point is moved onto the band's edge;
+    within the band or inside, passed on as it is; the move grows from 0 at the edge (no jump
+    between a point passed on and one moved)."""
     arms = default_arms()
     retargeter = LiveRetargeter(load_marker_set("nao_demo"), arms)
     field = retargeter.fields["L"]
+    band = 0.004
     shoulder = np.asarray(arms["L"].shoulder_in_torso)
     rng = np.random.default_rng(0)
     directions = rng.normal(size=(40, 3))
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
     for point in shoulder + 0.2 * directions:  # beyond NAO's reach (0.162 m)
-        moved, distance = field_project(field, point, 0.004)
-        assert field.signed_distance_m(moved[None])[0] <= 0.0 and distance > 0.03
+        moved, distance, d0 = field_project(field, point, band)
+        assert d0 > band and distance > 0.03
+        assert field.signed_distance_m(moved[None])[0] <= band + 2e-4
     inside = arms["L"].wrist_in_torso(np.array([0.5, 0.3, -0.5, -1.0]))
-    if field.signed_distance_m(inside[None])[0] <= 0.0:
-        same, distance = field_project(field, inside, 0.004)
-        assert distance == 0.0 and np.array_equal(same, inside)
+    assert field.signed_distance_m(inside[None])[0] <= 0.0
+    same, distance, _ = field_project(field, inside, band)
+    assert distance == 0.0 and np.array_equal(same, inside)
+    # along one outward ray: passed on within the band, moved by about the excess past it
+    g = field.gradient(inside[None])[0]
+    ray = g / np.linalg.norm(g)
+    for step_m in np.linspace(0.0, 0.03, 121):
+        point = inside + step_m * ray
+        out, distance, d0 = field_project(field, point, band)
+        if d0 <= band:
+            assert distance == 0.0 and np.array_equal(out, point)
+        else:
+            assert distance <= 1.5 * (d0 - band) + 5e-4
 
 
 def test_live_targets_equal_the_file_paths_once_calibrated():
@@ -148,6 +163,42 @@ def test_live_targets_equal_the_file_paths_once_calibrated():
         figures = retargeter.live[side].figures()
         assert figures["projected"] == 0
         assert abs(figures["scale_ratio"] - expected.arm_fit[side].fit.scale_ratio) < 0.02
+
+
+@pytest.mark.parametrize("name", ["dumbbell_press.tsv", "karate_punch.tsv", "arm_exercise.tsv"])
+def test_a_path_reachable_as_it_is_keeps_its_size_live_as_from_the_file(name):
+    """The bundled demonstrations lie within the 1 mm tolerance of NAO's reach at the arm-length
+    mapping (a third of dumbbell_press's path within the field's 4 mm error of its boundary, the
+    unfiltered live path up to 0.63 mm outside): the file path keeps their size, and so does the
+    live choice (with the field's margin alone it had shrunk dumbbell_press to 0.973), so the
+    live targets are the file path's within its low-pass."""
+    path = resolve_recording_path(name)
+    times, live, retargeter = live_targets(path, "nao_demo")
+    expected, _, _ = targets_from_file(path, "nao_demo")
+    for side in "LR":
+        assert expected.arm_fit[side].fit.scale_ratio == pytest.approx(1.0)
+        figures = retargeter.live[side].figures()
+        assert figures["scale_ratio"] == 1.0 and figures["offset_mm"] == 0.0
+        assert figures["projected"] == 0
+        both = np.isfinite(live[side]).all(axis=1) & expected.valid[side]
+        error = np.linalg.norm(live[side][both] - expected.wrist_in_torso[side][both], axis=1)
+        assert np.median(error) < 0.002 and np.percentile(error, 99) < 0.006
+
+
+def test_marker_noise_does_not_shrink_the_live_path(tmp_path):
+    """A karate punch with 1 mm of marker noise (the generated tempo step of the live runs):
+    unfiltered, its path so far left NAO's reach by 1.09 mm and the live choice shrank it to
+    0.976; judged low-passed, as the file path judges it, it keeps its size on both arms."""
+    from nao_evaluation.tempo_demos import tempo_marker_recording
+    from nao_mocap import save_recording
+
+    path = save_recording(tempo_marker_recording(noise_m=0.001), tmp_path / "noisy.c3d")
+    times, live, retargeter = live_targets(path, "nao_demo")
+    expected, _, _ = targets_from_file(path, "nao_demo")
+    for side in "LR":
+        assert expected.arm_fit[side].fit.scale_ratio == pytest.approx(1.0)
+        figures = retargeter.live[side].figures()
+        assert figures["scale_ratio"] == 1.0 and figures["projected"] == 0
 
 
 def test_the_fit_widens_without_a_jump_on_a_path_that_leaves_the_workspace(racing_c3d):

@@ -17,6 +17,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 import numpy as np
 
 _FIELDS: dict = {}
+_REACHABLE: dict = {}
 
 
 def _field(side: str):
@@ -29,6 +30,16 @@ def _field(side: str):
     return _FIELDS[side]
 
 
+def _reachable(side: str):
+    if side not in _REACHABLE:
+        from nao_description.arm_kinematics import ArmKinematics
+
+        from .reachability import ReachableSet
+
+        _REACHABLE[side] = ReachableSet(ArmKinematics(side))
+    return _REACHABLE[side]
+
+
 def _ignore_sigint() -> None:
     """The worker leaves stopping to its node (a Ctrl-C reaches the whole process group)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -37,14 +48,28 @@ def _ignore_sigint() -> None:
 def _warm_up(sides) -> bool:
     for side in sides:
         _field(side)
+        _reachable(side)
     return True
 
 
 def fit_arm(side: str, vectors: np.ndarray, nominal_scale: float, shoulder, margin_m: float):
-    """(scale, offset (3,), feasible) of ``vectors`` (N, 3) inside ``side``'s workspace."""
+    """(scale, offset (3,), feasible) of ``vectors`` (N, 3) inside ``side``'s workspace.
+
+    The file path's rule (:func:`.retarget.reachable_as_it_is`): the arm-length mapping
+    (``nominal_scale``, no offset) where the exact check finds the path so far reachable as it
+    is, within the same tolerance; otherwise the shape-keeping fit, ``margin_m`` inside the
+    field. The field alone cannot tell: a third of dumbbell_press's path lies within its 4 mm
+    error of its boundary, and the fit's margin shrank it to 0.973 where the file path keeps it
+    whole (24 Dec 2026)."""
+    from .retarget import reachable_as_it_is
     from .shape_fit import fit_scale_offset
 
-    fit = fit_scale_offset(vectors, nominal_scale, shoulder, _field(side), margin_m)
+    field, k = _field(side), float(nominal_scale)
+    vectors, shoulder = np.asarray(vectors, float), np.asarray(shoulder, float)
+    nominal = shoulder + k * vectors
+    if len(vectors) and reachable_as_it_is(_reachable(side), nominal, field) is not None:
+        return k, np.zeros(3), True
+    fit = fit_scale_offset(vectors, k, shoulder, field, margin_m)
     return float(fit.scale), np.asarray(fit.offset_m, float), bool(fit.feasible)
 
 

@@ -16,14 +16,19 @@ offset to the whole wrist path. Live, only the frames so far exist. Per arm:
    200 Hz lost one frame of 3,000 so, 24 Dec 2026: the node took the two fits 0.3-0.7 ms
    apart, about a tenth of a 200 Hz frame's 5 ms).
 2. **Targets**, each frame (``v = R^T (w - s)``, ``R`` the torso frame of that frame):
-   ``W = S + b(t) + a(t) v``; a target outside NAO's workspace field is moved onto it along
-   the field's gradient (:func:`field_project`) and counted; ``E`` as in the file path.
-3. **A fit that widens as the path grows** (``keep_shape``). ``(a, b)`` is the file path's fit
-   (:func:`.shape_fit.fit_scale_offset`) over the path seen so far: a sample of it (one
-   frame in ``HISTORY_STEP_S``, the last ``HISTORY_S``) and every frame that had to be
-   projected. Whenever a target had to be projected (the path left what the current fit keeps
-   inside), the fit is computed again in a worker process (:mod:`.live_fit`), and the new
-   ``(a', b')`` replaces the old one gradually, linearly over ``BLEND_S``:
+   ``W = S + b(t) + a(t) v``; a target more than the field's error (``margin_m``, 4 mm)
+   outside NAO's workspace field is moved onto that band's edge along the field's gradient
+   (:func:`field_project`) and counted; ``E`` as in the file path.
+3. **A fit that widens as the path grows** (``keep_shape``). ``(a, b)`` is the file path's
+   choice over the path seen so far (a sample of it, one frame in ``HISTORY_STEP_S``, the last
+   ``HISTORY_S``, low-passed as the file path's recording: :meth:`LiveArm.wants_fit`): the
+   arm-length mapping ``(k, 0)`` where the exact check finds that path reachable as it is,
+   within 1 mm (:func:`.retarget.reachable_as_it_is`), else its shape-keeping fit
+   (:func:`.shape_fit.fit_scale_offset`). Whenever a target lies outside the field (the path
+   left what the current fit keeps inside, or came within the field's error of NAO's reach),
+   the choice is made again (at most once in ``RECHECK_S``) in a worker process
+   (:mod:`.live_fit`), and the new ``(a', b')`` replaces the old one gradually, linearly over
+   ``BLEND_S``:
 
    .. math:: (a, b)(t) = (a_0, b_0) + \\min(1, (t - t_r) / T_b)\\,\\big((a', b') - (a_0, b_0)\\big)
 
@@ -57,7 +62,9 @@ import numpy as np
 from nao_description.joint_table import SIDES
 
 from .absent_arm import checked_posture, held_targets, mirrored, other_side
+from .lowpass import lowpass_samples
 from .marker_set import AXES, MarkerSet, PointSpec, match_label
+from .preprocess import DEFAULT_CUTOFF_HZ
 from .retarget import DEFAULT_REACH_MODE
 from .shape_fit import DEFAULT_MARGIN_M
 from .workspace import workspace_distance
@@ -66,36 +73,41 @@ DEFAULT_CALIBRATION_S = 1.0
 BLEND_S = 0.5
 HISTORY_STEP_S = 0.02
 HISTORY_S = 60.0
-MAX_VIOLATIONS = 600
+RECHECK_S = 0.5  # the fit's choice is made again at most this often (each costs the worker)
+SETTLE_S = 0.25  # a frame is judged once the low-pass has this much of the path after it
 
 
 PROJECTION_STEPS = 4
 
 
-def field_project(field_, point: np.ndarray, margin_m: float) -> tuple[np.ndarray, float]:
-    """(point, how far it was moved [m]): a point outside the workspace field (``d > 0``) moved
-    along the field's gradient onto its ``-margin_m`` level set (Newton steps on ``d``, at most
-    ``PROJECTION_STEPS``); a point inside it passed on as it is (0).
+def field_project(field_, point: np.ndarray, band_m: float) -> tuple[np.ndarray, float, float]:
+    """(point, how far it was moved [m], its field distance ``d`` [m]): a point more than
+    ``band_m`` outside the workspace field (``d > band_m``) moved along the field's gradient
+    onto its ``band_m`` level set (Newton steps on ``d``, at most ``PROJECTION_STEPS``); any
+    other passed on as it is (moved 0).
 
     Why not the exact projection (:class:`.ReachableSet`, the file path's final check): one point
     at a time it took 5-100 ms on this 2-core machine (60 damped-least-squares steps from 10
     starts, the Jacobian by batched forward kinematics; measured on karate_punch, 24 Dec 2026),
-    where a frame has 5-10 ms. The field's error is about a voxel (4 mm), as the file path's fit
-    accepts for the points it keeps inside."""
-    d = float(field_.signed_distance_m(point[None])[0])
-    if d <= 0.0:
-        return point, 0.0
-    start, p = point.copy(), point.copy()
+    where a frame has 5-10 ms. Why a band outside the field: the field's error is about a voxel
+    (4 mm), so a point that near its boundary may be reachable, and the file path passes such a
+    point on unchanged; the worker's exact check (:func:`.live_fit.fit_arm`) decides, and the
+    IK reaches as near as it can meanwhile. Onto the band's edge, not inside it: the move is
+    continuous in the point (a point just past the edge moves just as far)."""
+    d0 = float(field_.signed_distance_m(point[None])[0])
+    if d0 <= band_m:
+        return point, 0.0, d0
+    d, start, p = d0, point.copy(), point.copy()
     for _ in range(PROJECTION_STEPS):
         g = field_.gradient(p[None])[0]
         g2 = float(g @ g)
         if g2 < 1e-12:
             break
-        p = p - (d + margin_m) * g / g2
+        p = p - (d - band_m) * g / g2
         d = float(field_.signed_distance_m(p[None])[0])
-        if d <= -0.5 * margin_m:
+        if d <= band_m + 1e-4:
             break
-    return p, float(np.linalg.norm(p - start))
+    return p, float(np.linalg.norm(p - start)), d0
 
 
 class CausalPoint:
@@ -217,12 +229,13 @@ class LiveArm:
         self.fit_from = self.fit_to = None  # (a, b)
         self.blend_start_s = -np.inf
         self._lengths: list = []
-        self._calibration_v: list = []
         self._calibration_start_s: float | None = None
-        self.history = deque(maxlen=int(HISTORY_S / HISTORY_STEP_S))
+        self.history = deque(maxlen=int(HISTORY_S / HISTORY_STEP_S))  # (t_s, v)
         self._last_history_s = -np.inf
-        self.violations = deque(maxlen=MAX_VIOLATIONS)
-        self._violated_since_submit = False
+        self._outside_s = np.inf  # the first target outside the field no choice has judged
+        self._last_outside_s = -np.inf
+        self._judged_to_s = -np.inf  # the last choice judged the path up to here
+        self._submitted_s = -np.inf
         self.targets = self.projected = self.refits = 0
         self.projected_max_m = 0.0
         self.sums = _Sums()
@@ -246,6 +259,12 @@ class LiveArm:
         return a0 + x * (a1 - a0), b0 + x * (b1 - b0)
 
     def new_fit(self, t_s: float, scale: float, offset_m, feasible: bool) -> None:
+        """The worker's choice for the path so far; the same as the one in force (the exact
+        check kept the arm-length mapping again) changes nothing and is no refit."""
+        if self.fit_to is not None and scale == self.fit_to[0]:
+            if np.array_equal(np.asarray(offset_m, float), self.fit_to[1]):
+                self.feasible = feasible
+                return
         self.fit_from = self.fit_to if self.fit_to is None else self.fit_at(t_s)
         if self.fit_from is None:
             self.fit_from = (float(scale), np.asarray(offset_m, float))
@@ -254,22 +273,37 @@ class LiveArm:
         self.refits += 1
 
     def wants_fit(self) -> np.ndarray | None:
-        """The path to fit, when a (re)fit is due; the caller submits it."""
-        if self.k is None or self.reach_mode != "keep_shape":
+        """The path so far to choose a fit for, low-passed, when a choice is due (the first, or
+        a target outside the field the last choice did not judge; at most one in
+        ``RECHECK_S``); the caller submits it.
+
+        Low-passed as the file path's recording (:data:`.preprocess.DEFAULT_CUTOFF_HZ`, zero
+        lag: it is the past), and judged up to ``SETTLE_S`` before its newest frame (where the
+        forward-backward filter has frames on both sides): the choice is the movement's, not
+        the noise's. A karate punch with 1 mm of marker noise: its unfiltered path so far left
+        NAO's reach by 1.09 mm, over the 1 mm tolerance, and was shrunk to 0.976; filtered to
+        its newest frame, to 0.977; as here it lies within 0.62 mm and keeps its size, as the
+        file path keeps it."""
+        if self.k is None or self.reach_mode != "keep_shape" or not self.history:
             return None
-        if self.fit_to is not None and not self._violated_since_submit:
-            return None
-        self._violated_since_submit = False
-        path = list(self.history) + list(self.violations)
-        if self.fit_to is None:
-            path += self._calibration_v
-        return np.asarray(path, float)
+        latest = self._last_history_s
+        if self.fit_to is not None:
+            if latest - self._outside_s < SETTLE_S or latest - self._submitted_s < RECHECK_S:
+                return None
+        times, path = (np.asarray(x) for x in zip(*self.history))
+        smooth = lowpass_samples(times, path, DEFAULT_CUTOFF_HZ)
+        judged = times <= latest - SETTLE_S
+        if not judged.any():
+            judged[:] = True
+        self._submitted_s, self._judged_to_s = latest, float(times[judged][-1])
+        # a target outside since then is judged by the next choice
+        self._outside_s = self._judged_to_s if self._last_outside_s > self._judged_to_s else np.inf
+        return smooth[judged]
 
     def _calibrate(self, t_s, upper_m, fore_m, v) -> None:
         if self._calibration_start_s is None:
             self._calibration_start_s = t_s
         self._lengths.append((upper_m, fore_m))
-        self._calibration_v.append(v)
         if t_s - self._calibration_start_s >= self.calibration_s and len(self._lengths) >= 8:
             upper, fore = np.median(np.asarray(self._lengths), axis=0)
             self.k = self.arm.reach_m / float(upper + fore)
@@ -281,22 +315,23 @@ class LiveArm:
         ``publish`` False: the frame calibrates and joins the path, and gives no target."""
         v = rotation.T @ (w - s)
         upper = rotation.T @ (e - s)
+        if t_s - self._last_history_s >= HISTORY_STEP_S - 1e-6:  # every n-th frame, evenly
+            self.history.append((t_s, v))
+            self._last_history_s = t_s
         if self.k is None:
             self._calibrate(t_s, np.linalg.norm(e - s), np.linalg.norm(w - e), v)
             return None
-        if t_s - self._last_history_s >= HISTORY_STEP_S:
-            self.history.append(v)
-            self._last_history_s = t_s
         if self.fit_to is None or not publish:
             return None
         a, b = self.fit_at(t_s)
-        wrist, moved_m = field_project(self.field, self.shoulder + b + a * v, self.margin_m)
+        wrist, moved_m, d_m = field_project(self.field, self.shoulder + b + a * v, self.margin_m)
         moved = moved_m > 0.0
         if moved:
             self.projected += 1
             self.projected_max_m = max(self.projected_max_m, moved_m)
-            self.violations.append(v)
-            self._violated_since_submit = True
+        if d_m > 0.0:  # outside the field: the exact check (and a refit) is due
+            self._outside_s = min(self._outside_s, t_s)
+            self._last_outside_s = t_s
         norm = float(np.linalg.norm(upper))
         if norm < 1e-9:
             return None
@@ -433,7 +468,7 @@ class LiveRetargeter:
             if side in self.held:
                 wrist[side], elbow[side] = self.held[side][0], self.held[side][1]
             elif wrist[other_side(side)] is not None:
-                w, moved_m = field_project(
+                w, moved_m, _ = field_project(
                     self.fields[side], mirrored(wrist[other_side(side)]), DEFAULT_MARGIN_M
                 )
                 moved[side] = moved_m > 0.0

@@ -49,3 +49,23 @@ def _filter_marker(sos, xyz: np.ndarray) -> int:
             continue
         xyz[start:stop] = sosfiltfilt(sos, xyz[start:stop], axis=0)
     return skipped
+
+
+def lowpass_samples(times_s: np.ndarray, values: np.ndarray, cutoff_hz: float, order: int = 2):
+    """``values`` (N, D) at ``times_s`` (N,) low-passed as :func:`lowpass` filters a marker: the
+    rate is the median step, a step over 1.5 times it starts a new segment, each segment is
+    filtered forward-backward on its own and one too short for the edge padding is left as it
+    is. A rate at or below twice ``cutoff_hz`` leaves every value as it is. For a path of the
+    past (the live retargeting's path so far), which a zero-lag filter can treat as a file."""
+    times_s, out = np.asarray(times_s, float), np.array(values, dtype=float)
+    if len(times_s) < 2:
+        return out
+    steps = np.diff(times_s)
+    step_s = float(np.median(steps))
+    if not (step_s > 0 and 0 < cutoff_hz < 0.5 / step_s):
+        return out
+    sos = butter(int(order), cutoff_hz, btype="low", fs=1.0 / step_s, output="sos")
+    bounds = [0, *(np.flatnonzero(steps > 1.5 * step_s) + 1), len(times_s)]
+    for start, stop in zip(bounds[:-1], bounds[1:]):
+        _filter_marker(sos, out[start:stop])  # a slice: filtered in place
+    return out

@@ -36,7 +36,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 DEFAULT_SAMPLES = 100_000
-DEFAULT_TOLERANCE_M = 1e-4
+# within 1 mm is reachable: the capture's noise, not the movement (an unfiltered live dumbbell
+# press lay up to 0.63 mm outside, its file path's low-passed copy under 0.1 mm, 24 Dec 2026)
+DEFAULT_TOLERANCE_M = 1e-3
 
 
 @dataclass

@@ -269,17 +269,15 @@ def _retarget_arm(recording, rotation, p, arm, reachable_set, side, out, reach_m
     valid = np.isfinite(vectors).all(axis=1) & np.isfinite(elbow).all(axis=1)
     fit = ScaleOffset(k, np.zeros(3), k)
     nominal = fit.apply(shoulder, vectors[valid])
-    # a path that leaves the workspace mostly does so at many frames: a sample of it tells
-    # before the whole of it is projected (a target outside costs the projection's every step)
-    probe = nominal[:: max(1, len(nominal) // PROBE_FRAMES)]
-    needs_fit = reach_mode == "keep_shape" and reachable_set.project(probe).moved.any()
-    if not needs_fit:
-        moved, points = _project(reachable_set, nominal)
-        needs_fit = reach_mode == "keep_shape" and moved.any()
-    if needs_fit:
+    if reach_mode == "keep_shape":
+        projection = reachable_as_it_is(reachable_set, nominal)
+    else:
+        projection = _project(reachable_set, nominal)
+    if projection is None:
         field = workspace_distance(arm)
         fit = fit_scale_offset(vectors[valid], k, shoulder, field)
-        moved, points = _project(reachable_set, fit.apply(shoulder, vectors[valid]), field)
+        projection = _project(reachable_set, fit.apply(shoulder, vectors[valid]), field)
+    moved, points = projection
     wrist = fit.apply(shoulder, vectors)
     wrist[~valid], elbow[~valid] = np.nan, np.nan
     unreachable = np.zeros(len(wrist), dtype=bool)
@@ -293,6 +291,21 @@ def _retarget_arm(recording, rotation, p, arm, reachable_set, side, out, reach_m
 
 SURELY_INSIDE_M = 0.01  # this deep inside the workspace field: reachable (its error is ~4 mm)
 PROBE_FRAMES = 100  # frames of the arm-length path projected first, to see whether it fits
+
+
+def reachable_as_it_is(reachable_set, points: np.ndarray, field=None):
+    """(moved (N,), points (N, 3)) of the exact projection of ``points`` (an arm-length path in
+    ``torso``) where it moves none of them, so the path keeps its size; None where NAO cannot
+    reach some point (the shape-keeping fit is due). The rule of both paths: the file path's
+    whole recording, and the live path's path so far (:func:`.live_fit.fit_arm`), with the same
+    :data:`.reachability.DEFAULT_TOLERANCE_M`. ``field``: as :func:`_project`."""
+    # a path that leaves the workspace mostly does so at many frames: a sample of it tells
+    # before the whole of it is projected (a target outside costs the projection's every step)
+    probe = points[:: max(1, len(points) // PROBE_FRAMES)]
+    if len(probe) and reachable_set.project(probe).moved.any():
+        return None
+    moved, projected = _project(reachable_set, points, field)
+    return None if moved.any() else (moved, projected)
 
 
 def _project(reachable_set, points: np.ndarray, field=None):
