@@ -237,9 +237,9 @@ def test_the_captured_arms_targets_start_together_whichever_fit_comes_first():
         out = retargeter.frame(t, recording.positions_m[i])
         published.append(tuple(out.wrist[s] is not None for s in "LR"))
         for side, arm in retargeter.live.items():
-            path = arm.wants_fit()
-            if side not in fits and path is not None and len(path):
-                fits[side] = (t, fit_arm(side, path, arm.k, arm.shoulder, arm.margin_m))
+            request = arm.wants_fit()
+            if side not in fits and request is not None:
+                fits[side] = (t, fit_arm(side, request))
         if "L" in fits and retargeter.live["L"].fit_to is None:
             retargeter.live["L"].new_fit(t, *fits["L"][1])  # the left arm's fit at once
             left_at = i

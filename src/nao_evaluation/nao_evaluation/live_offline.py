@@ -24,7 +24,7 @@ def live_targets(path, marker_set: str, reach_mode: str = "keep_shape"):
             if out.wrist[side] is not None:
                 wrist[side][i] = out.wrist[side]
         for side, arm in retargeter.live.items():
-            fit_path = arm.wants_fit()
-            if fit_path is not None and len(fit_path):
-                arm.new_fit(t, *fit_arm(side, fit_path, arm.k, arm.shoulder, arm.margin_m))
+            request = arm.wants_fit()
+            if request is not None:
+                arm.new_fit(t, *fit_arm(side, request))
     return recording.times_s, wrist, retargeter

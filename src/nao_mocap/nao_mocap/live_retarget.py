@@ -21,7 +21,7 @@ offset to the whole wrist path. Live, only the frames so far exist. Per arm:
    (:func:`field_project`) and counted; ``E`` as in the file path.
 3. **A fit that widens as the path grows** (``keep_shape``). ``(a, b)`` is the file path's
    choice over the path seen so far (a sample of it, one frame in ``HISTORY_STEP_S``, the last
-   ``HISTORY_S``, low-passed as the file path's recording: :meth:`LiveArm.wants_fit`): the
+   ``HISTORY_S``, low-passed as the file path's recording: :class:`.live_fit.FitRequest`): the
    arm-length mapping ``(k, 0)`` where the exact check finds that path reachable as it is,
    within 1 mm (:func:`.retarget.reachable_as_it_is`), else its shape-keeping fit
    (:func:`.shape_fit.fit_scale_offset`). Whenever a target lies outside the field (the path
@@ -54,7 +54,6 @@ projection (the rest of the residual comes from the refits, which change the cop
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,9 +61,8 @@ import numpy as np
 from nao_description.joint_table import SIDES
 
 from .absent_arm import checked_posture, held_targets, mirrored, other_side
-from .lowpass import lowpass_samples
+from .live_fit import FitRequest
 from .marker_set import AXES, MarkerSet, PointSpec, match_label
-from .preprocess import DEFAULT_CUTOFF_HZ
 from .retarget import DEFAULT_REACH_MODE
 from .shape_fit import DEFAULT_MARGIN_M
 from .workspace import workspace_distance
@@ -230,7 +228,8 @@ class LiveArm:
         self.blend_start_s = -np.inf
         self._lengths: list = []
         self._calibration_start_s: float | None = None
-        self.history = deque(maxlen=int(HISTORY_S / HISTORY_STEP_S))  # (t_s, v)
+        self._path = np.zeros((int(HISTORY_S / HISTORY_STEP_S), 4))  # a ring of (t_s, v)
+        self._path_count = 0
         self._last_history_s = -np.inf
         self._outside_s = np.inf  # the first target outside the field no choice has judged
         self._last_outside_s = -np.inf
@@ -258,47 +257,47 @@ class LiveArm:
         x = min(1.0, max(0.0, (t_s - self.blend_start_s) / BLEND_S))
         return a0 + x * (a1 - a0), b0 + x * (b1 - b0)
 
-    def new_fit(self, t_s: float, scale: float, offset_m, feasible: bool) -> None:
-        """The worker's choice for the path so far; the same as the one in force (the exact
-        check kept the arm-length mapping again) changes nothing and is no refit."""
+    def new_fit(self, t_s: float, scale: float, offset_m, feasible: bool) -> bool:
+        """The worker's choice for the path so far; whether it changed the fit. The same as the
+        one in force (the exact check kept the arm-length mapping again) is no refit."""
         if self.fit_to is not None and scale == self.fit_to[0]:
             if np.array_equal(np.asarray(offset_m, float), self.fit_to[1]):
                 self.feasible = feasible
-                return
+                return False
         self.fit_from = self.fit_to if self.fit_to is None else self.fit_at(t_s)
         if self.fit_from is None:
             self.fit_from = (float(scale), np.asarray(offset_m, float))
         self.fit_to = (float(scale), np.asarray(offset_m, float))
         self.blend_start_s, self.feasible = t_s, feasible
         self.refits += 1
+        return True
 
-    def wants_fit(self) -> np.ndarray | None:
-        """The path so far to choose a fit for, low-passed, when a choice is due (the first, or
-        a target outside the field the last choice did not judge; at most one in
-        ``RECHECK_S``); the caller submits it.
+    def path_so_far(self) -> np.ndarray:
+        """(N, 4): the sampled path's ``t_s`` and ``v`` (torso, m), oldest first."""
+        n = len(self._path)
+        if self._path_count <= n:
+            return self._path[: self._path_count].copy()
+        i = self._path_count % n
+        return np.concatenate([self._path[i:], self._path[:i]])
 
-        Low-passed as the file path's recording (:data:`.preprocess.DEFAULT_CUTOFF_HZ`, zero
-        lag: it is the past), and judged up to ``SETTLE_S`` before its newest frame (where the
-        forward-backward filter has frames on both sides): the choice is the movement's, not
-        the noise's. A karate punch with 1 mm of marker noise: its unfiltered path so far left
-        NAO's reach by 1.09 mm, over the 1 mm tolerance, and was shrunk to 0.976; filtered to
-        its newest frame, to 0.977; as here it lies within 0.62 mm and keeps its size, as the
-        file path keeps it."""
-        if self.k is None or self.reach_mode != "keep_shape" or not self.history:
+    def wants_fit(self) -> FitRequest | None:
+        """The path so far to choose a fit for (:class:`.live_fit.FitRequest`: low-passed and
+        judged up to ``SETTLE_S`` before its newest frame, in the worker), when a choice is
+        due: the first, or a target outside the field that no choice has judged, once
+        ``SETTLE_S`` of the path after it is in; at most one in ``RECHECK_S``. The caller
+        submits it. A copy of the ring, so it holds a frame up by microseconds."""
+        if self.k is None or self.reach_mode != "keep_shape" or not self._path_count:
             return None
         latest = self._last_history_s
         if self.fit_to is not None:
             if latest - self._outside_s < SETTLE_S or latest - self._submitted_s < RECHECK_S:
                 return None
-        times, path = (np.asarray(x) for x in zip(*self.history))
-        smooth = lowpass_samples(times, path, DEFAULT_CUTOFF_HZ)
-        judged = times <= latest - SETTLE_S
-        if not judged.any():
-            judged[:] = True
-        self._submitted_s, self._judged_to_s = latest, float(times[judged][-1])
+        self._submitted_s, self._judged_to_s = latest, latest - SETTLE_S
         # a target outside since then is judged by the next choice
         self._outside_s = self._judged_to_s if self._last_outside_s > self._judged_to_s else np.inf
-        return smooth[judged]
+        return FitRequest(
+            self.path_so_far(), self._judged_to_s, self.k, self.shoulder.copy(), self.margin_m
+        )
 
     def _calibrate(self, t_s, upper_m, fore_m, v) -> None:
         if self._calibration_start_s is None:
@@ -316,7 +315,8 @@ class LiveArm:
         v = rotation.T @ (w - s)
         upper = rotation.T @ (e - s)
         if t_s - self._last_history_s >= HISTORY_STEP_S - 1e-6:  # every n-th frame, evenly
-            self.history.append((t_s, v))
+            self._path[self._path_count % len(self._path)] = (t_s, *v)
+            self._path_count += 1
             self._last_history_s = t_s
         if self.k is None:
             self._calibrate(t_s, np.linalg.norm(e - s), np.linalg.norm(w - e), v)

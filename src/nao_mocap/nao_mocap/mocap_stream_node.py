@@ -294,24 +294,27 @@ class MocapStreamNode(Node):
             return
         now, done = self._now_s(), self.fitter.poll()
         with self._retarget_lock:
-            for side, (scale, offset, feasible) in done.items():
-                self.retarget.live[side].new_fit(now, scale, offset, feasible)
-            paths = {
+            changed = {
+                side: self.retarget.live[side].new_fit(now, scale, offset, feasible)
+                for side, (scale, offset, feasible) in done.items()
+            }
+            requests = {
                 side: arm.wants_fit()
                 for side, arm in self.retarget.live.items()
                 if not self.fitter.busy(side)
             }
         for side, (scale, offset, feasible) in done.items():
+            if not changed[side]:
+                continue
             arm = self.retarget.live[side]
             self.get_logger().info(
                 f"arm {side}: fit {arm.refits}: scale {scale / arm.k:.3f} of the arm-length "
                 f"mapping, offset {1e3 * float((offset**2).sum()) ** 0.5:.1f} mm"
                 f"{'' if feasible else ' (no copy fits: the nearest is used)'}"
             )
-        for side, path in paths.items():
-            if path is not None and len(path):
-                arm = self.retarget.live[side]
-                self.fitter.submit(side, path, arm.k, arm.shoulder, arm.margin_m)
+        for side, request in requests.items():
+            if request is not None:
+                self.fitter.submit(side, request)
 
     def _figures(self) -> dict:
         out = self.outputs.figures()
