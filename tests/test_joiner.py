@@ -4,7 +4,7 @@ publisher's ``rcl_publish`` for ~330 ms, one join in six: benchmarks/bench_parti
 The rules per discovery range, and, on a real graph, that a running ros2lite has no
 shared-memory port while it talks to the graph."""
 
-import os
+import re
 import subprocess
 import time
 
@@ -41,20 +41,25 @@ def test_each_discovery_range_joins_over_udp_alone_or_is_left_as_the_user_set_it
         assert own == before, own
 
 
-def _shm_ports(domain_id: int) -> set[str]:
-    """The Fast DDS shared-memory ports of a domain (one per participant that listens on one)."""
+def _shm_ports_mapped(pid: int, domain_id: int) -> set[str]:
+    """The Fast DDS shared-memory ports of a domain that process ``pid`` has mapped (its own,
+    and those of the participants it writes to).
+
+    Not the port files in /dev/shm: a participant killed without its clean-up leaves its file,
+    and Fast DDS hands that port number to the next participant (a CI run beside two killed
+    ones: the ros2lite joining with shared memory got a port whose file was there before it)."""
     first = 7400 + 250 * domain_id
     names = set()
-    for name in os.listdir("/dev/shm"):
-        if name.startswith("fastrtps_port") and name[len("fastrtps_port") :].isdigit():
-            if first <= int(name[len("fastrtps_port") :]) < first + 250:
-                names.add(name)
+    with open(f"/proc/{pid}/maps") as maps:
+        for line in maps:
+            match = re.search(r"/dev/shm/(fastrtps_port(\d+))$", line.strip())
+            if match and first <= int(match.group(2)) < first + 250:
+                names.add(match.group(1))
     return names
 
 
-def _ports_while_ros2lite_listens(ros_graph, rclpy_node, pub, extra_env) -> tuple[set, set, str]:
+def _ports_while_ros2lite_listens(ros_graph, rclpy_node, pub, extra_env) -> tuple[set, str]:
     spin_until(rclpy_node, lambda: pub.get_subscription_count() == 0, 10)
-    before = _shm_ports(ros_graph.domain_id)
     proc = subprocess.Popen(
         [ROS2LITE, "topic", "hz", "/chatter", "--duration", "4"],
         env={**ros_graph.env, **extra_env},
@@ -63,11 +68,11 @@ def _ports_while_ros2lite_listens(ros_graph, rclpy_node, pub, extra_env) -> tupl
         text=True,
     )
     assert spin_until(rclpy_node, lambda: pub.get_subscription_count() > 0, 30)
-    during = _shm_ports(ros_graph.domain_id)
+    mapped = _shm_ports_mapped(proc.pid, ros_graph.domain_id)  # bin/ros2lite execs python
     spin_until(rclpy_node, lambda: proc.poll() is not None, 30)
     out, err = proc.communicate()
     assert proc.returncode == 0 and "average rate" in out, err
-    return before, during, out
+    return mapped, out
 
 
 def test_a_running_ros2lite_talks_to_a_localhost_graph_without_a_shared_memory_port(
@@ -76,11 +81,12 @@ def test_a_running_ros2lite_talks_to_a_localhost_graph_without_a_shared_memory_p
     assert ros_graph.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     pub = rclpy_node.create_publisher(String, "chatter", 10)
     rclpy_node.create_timer(0.05, lambda: pub.publish(String(data="hi")))
-    before, during, _ = _ports_while_ros2lite_listens(ros_graph, rclpy_node, pub, {})
-    assert before and during == before  # this test's own participant's port, no other
+    mapped, _ = _ports_while_ros2lite_listens(ros_graph, rclpy_node, pub, {})
+    assert mapped == set()  # it heard the graph over UDP alone
     time.sleep(0.5)
-    # the same command joining with shared memory (as before ros_joiner) has a port of its own
-    before, during, _ = _ports_while_ros2lite_listens(
+    # the same command joining with shared memory (as before ros_joiner) maps ports: its own
+    # and those of the participants it writes to
+    mapped, _ = _ports_while_ros2lite_listens(
         ros_graph, rclpy_node, pub, {"NAO_JOINER_SHARED_MEMORY": "1"}
     )
-    assert len(during - before) == 1, (before, during)
+    assert mapped, "joining with shared memory, ros2lite mapped no port: the check sees none"
