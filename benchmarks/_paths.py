@@ -4,6 +4,7 @@ The benchmarks run the code of this checkout (``src/<package>``), as the tests d
 always belongs to the source next to it.
 """
 
+import atexit
 import sys
 from pathlib import Path
 
@@ -25,8 +26,17 @@ def ros_domain_id() -> int:
     if os.environ.get("ROS_DOMAIN_ID", "").isdigit():
         return int(os.environ["ROS_DOMAIN_ID"])
     domain_id, handle = reserve_domain_id()
+    if not _HELD:
+        atexit.register(_release_held)
     _HELD.append(handle)
     return domain_id
+
+
+def _release_held() -> None:
+    from nao_common.ros_domains import release_domain_id
+
+    for handle in _HELD:
+        release_domain_id(handle)
 
 
 _HELD: list = []  # the open lock files of the reserved ids

@@ -78,6 +78,12 @@ def entry_point(package: str, executable: str) -> tuple[str, str]:
     return match.group(1), match.group(2)
 
 
+def release_domain_id(handle) -> None:
+    from nao_common.ros_domains import release_domain_id as release
+
+    release(handle)
+
+
 def _reserve_domain_id():
     """A ROS_DOMAIN_ID no other test or benchmark on this machine holds, and the open lock
     that holds it (:mod:`nao_common.ros_domains`)."""
@@ -177,7 +183,7 @@ class RosGraph:
     def close(self) -> None:
         for _, proc, _ in self.processes:
             self.stop(proc)
-        self._domain_lock.close()
+        release_domain_id(self._domain_lock)
         for name, proc, _ in self.processes:
             assert proc.poll() is not None, f"{name} (pid {proc.pid}) is still running"
 

@@ -85,6 +85,11 @@ def test_a_client_gets_the_topics_at_their_rates_and_the_latched_ones_late(ros_g
                 sent.append(1000 + k)
                 await client.pump(max(0.0, t0 + 0.01 * (k + 1) - time.monotonic()))
             await client.pump(1.0)
+            # the latched ones come once their subscriptions match (slower on a loaded machine:
+            # beside two CI runs none had come 5.5 s after subscribing)
+            await client.pump_until(
+                lambda: client.of("/tf_static") and client.of("/robot_description"), 20
+            )
             # a second client, connected after everything was published, gets the latched ones
             async with FoxgloveClient(url) as late:
                 await late.pump_until(lambda: set(wanted) <= set(late.channels), 10)
