@@ -165,6 +165,19 @@ def test_live_targets_equal_the_file_paths_once_calibrated():
         assert abs(figures["scale_ratio"] - expected.arm_fit[side].fit.scale_ratio) < 0.02
 
 
+def _live_and_file_keep_the_full_size(path):
+    """(live wrists, file targets) of ``path``, both arms kept at the arm-length mapping by
+    the file path and by the live choice, nothing projected live."""
+    _, live, retargeter = live_targets(path, "nao_demo")
+    expected, _, _ = targets_from_file(path, "nao_demo")
+    for side in "LR":
+        assert expected.arm_fit[side].fit.scale_ratio == pytest.approx(1.0)
+        figures = retargeter.live[side].figures()
+        assert figures["scale_ratio"] == 1.0 and figures["offset_mm"] == 0.0
+        assert figures["projected"] == 0
+    return live, expected
+
+
 @pytest.mark.parametrize("name", ["dumbbell_press.tsv", "karate_punch.tsv", "arm_exercise.tsv"])
 def test_a_path_reachable_as_it_is_keeps_its_size_live_as_from_the_file(name):
     """The bundled demonstrations lie within the 1 mm tolerance of NAO's reach at the arm-length
@@ -172,14 +185,8 @@ def test_a_path_reachable_as_it_is_keeps_its_size_live_as_from_the_file(name):
     unfiltered live path up to 0.63 mm outside): the file path keeps their size, and so does the
     live choice (with the field's margin alone it had shrunk dumbbell_press to 0.973), so the
     live targets are the file path's within its low-pass."""
-    path = resolve_recording_path(name)
-    times, live, retargeter = live_targets(path, "nao_demo")
-    expected, _, _ = targets_from_file(path, "nao_demo")
+    live, expected = _live_and_file_keep_the_full_size(resolve_recording_path(name))
     for side in "LR":
-        assert expected.arm_fit[side].fit.scale_ratio == pytest.approx(1.0)
-        figures = retargeter.live[side].figures()
-        assert figures["scale_ratio"] == 1.0 and figures["offset_mm"] == 0.0
-        assert figures["projected"] == 0
         both = np.isfinite(live[side]).all(axis=1) & expected.valid[side]
         error = np.linalg.norm(live[side][both] - expected.wrist_in_torso[side][both], axis=1)
         assert np.median(error) < 0.002 and np.percentile(error, 99) < 0.006
@@ -192,13 +199,9 @@ def test_marker_noise_does_not_shrink_the_live_path(tmp_path):
     from nao_evaluation.tempo_demos import tempo_marker_recording
     from nao_mocap import save_recording
 
-    path = save_recording(tempo_marker_recording(noise_m=0.001), tmp_path / "noisy.c3d")
-    times, live, retargeter = live_targets(path, "nao_demo")
-    expected, _, _ = targets_from_file(path, "nao_demo")
-    for side in "LR":
-        assert expected.arm_fit[side].fit.scale_ratio == pytest.approx(1.0)
-        figures = retargeter.live[side].figures()
-        assert figures["scale_ratio"] == 1.0 and figures["projected"] == 0
+    _live_and_file_keep_the_full_size(
+        save_recording(tempo_marker_recording(noise_m=0.001), tmp_path / "noisy.c3d")
+    )
 
 
 def test_the_fit_widens_without_a_jump_on_a_path_that_leaves_the_workspace(racing_c3d):

@@ -233,7 +233,6 @@ class LiveArm:
         self._last_history_s = -np.inf
         self._outside_s = np.inf  # the first target outside the field no choice has judged
         self._last_outside_s = -np.inf
-        self._judged_to_s = -np.inf  # the last choice judged the path up to here
         self._submitted_s = -np.inf
         self.targets = self.projected = self.refits = 0
         self.projected_max_m = 0.0
@@ -292,11 +291,11 @@ class LiveArm:
         if self.fit_to is not None:
             if latest - self._outside_s < SETTLE_S or latest - self._submitted_s < RECHECK_S:
                 return None
-        self._submitted_s, self._judged_to_s = latest, latest - SETTLE_S
+        self._submitted_s, judged_to_s = latest, latest - SETTLE_S
         # a target outside since then is judged by the next choice
-        self._outside_s = self._judged_to_s if self._last_outside_s > self._judged_to_s else np.inf
+        self._outside_s = judged_to_s if self._last_outside_s > judged_to_s else np.inf
         return FitRequest(
-            self.path_so_far(), self._judged_to_s, self.k, self.shoulder.copy(), self.margin_m
+            self.path_so_far(), judged_to_s, self.k, self.shoulder.copy(), self.margin_m
         )
 
     def _calibrate(self, t_s, upper_m, fore_m, v) -> None:
